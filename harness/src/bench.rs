@@ -1,0 +1,111 @@
+//! `kt bench world`: timings of the world's hot paths, printed as a table.
+
+use crate::execute::Motion;
+use crate::math::{DPose3, DVec3};
+use crate::scenarios;
+use crate::world::{ObjectSpec, World, TABLE_TOP};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::time::Instant;
+
+pub struct BenchRow {
+    pub name: String,
+    pub value: String,
+    pub detail: String,
+}
+
+/// Runs every world benchmark; `plans` sets how many seeds the planning benchmark uses.
+pub fn world_benchmarks(plans: usize, progress: &mut dyn FnMut(&str)) -> Result<Vec<BenchRow>, crate::error::LoadError> {
+    let mut rows = Vec::new();
+    let world = World::with_default_robot(0)?;
+    let robot = &world.robot;
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+
+    progress("IK");
+    let targets: Vec<DPose3> = (0..2000)
+        .map(|_| {
+            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-3.1..3.1)).collect();
+            robot.tcp_pose(&q)
+        })
+        .collect();
+    let t = Instant::now();
+    let mut found = 0usize;
+    for target in &targets {
+        found += robot.ik(target, &robot.home).len();
+    }
+    let per = t.elapsed().as_secs_f64() / targets.len() as f64;
+    rows.push(BenchRow {
+        name: "IK, all solutions (analytic UR5)".into(),
+        value: format!("{:.2} us/call", per * 1e6),
+        detail: format!("{} poses, {:.2} solutions each", targets.len(), found as f64 / targets.len() as f64),
+    });
+
+    progress("collision checks");
+    let wall = scenarios::wall_scene(0)?;
+    let model = wall.robot_collision_model();
+    let obstacles = wall.obstacles();
+    let lower = wall.robot.arm.chain.lower(&wall.robot.model);
+    let upper = wall.robot.arm.chain.upper(&wall.robot.model);
+    let configs: Vec<Vec<f64>> = (0..5000).map(|_| (0..6).map(|i| rng.random_range(lower[i]..upper[i])).collect()).collect();
+    let t = Instant::now();
+    let mut free = 0;
+    for q in &configs {
+        if model.first_collision(&wall.robot.link_poses(q, wall.gripper_value()), &obstacles, false).is_none() {
+            free += 1;
+        }
+    }
+    let per = t.elapsed().as_secs_f64() / configs.len() as f64;
+    rows.push(BenchRow {
+        name: "collision check per configuration".into(),
+        value: format!("{:.2} us", per * 1e6),
+        detail: format!("wall scene, {} obstacles, FK included, {:.0}% free", obstacles.len(), 100.0 * free as f64 / configs.len() as f64),
+    });
+
+    progress("planning");
+    let mut times = Vec::new();
+    let mut solved = 0;
+    for seed in 0..plans as u64 {
+        let t = Instant::now();
+        let ok = wall.plan_to(&scenarios::wall_goal_pose(), Motion::Planned, false, seed).is_ok_and(|p| !p.ignored_collisions);
+        times.push(t.elapsed().as_secs_f64());
+        solved += ok as usize;
+    }
+    times.sort_by(f64::total_cmp);
+    rows.push(BenchRow {
+        name: "RRT-connect over the wall".into(),
+        value: format!("{:.1} ms median", times[times.len() / 2] * 1e3),
+        detail: format!("{solved}/{plans} solved, max {:.1} ms", times.last().unwrap() * 1e3),
+    });
+
+    progress("physics");
+    let mut world = World::with_default_robot(0)?;
+    for i in 0..20 {
+        let (x, y) = (0.05 + 0.1 * (i % 5) as f64, -0.2 + 0.1 * (i / 5) as f64);
+        let pose = DPose3::from_translation(DVec3::new(x, y, TABLE_TOP + 0.0201));
+        world.add_object(ObjectSpec::cuboid(&format!("box_{i}"), DVec3::splat(0.02), pose, 0.05, [0.2, 0.5, 0.8, 1.0]));
+    }
+    world.settle(240).ok();
+    let n = 2400;
+    let t = Instant::now();
+    for _ in 0..n {
+        world.step().ok();
+    }
+    let per = t.elapsed().as_secs_f64() / n as f64;
+    rows.push(BenchRow {
+        name: "physics step, 20 boxes resting".into(),
+        value: format!("{:.1} us", per * 1e6),
+        detail: format!("dt 1/{:.0} s, {:.0} steps/s, robot links kinematic", 1.0 / world.config.dt, 1.0 / per),
+    });
+    Ok(rows)
+}
+
+pub fn format_table(rows: &[BenchRow]) -> String {
+    let w0 = rows.iter().map(|r| r.name.len()).max().unwrap_or(0).max(9);
+    let w1 = rows.iter().map(|r| r.value.len()).max().unwrap_or(0).max(5);
+    let mut out = format!("{:<w0$}  {:>w1$}  {}\n", "benchmark", "value", "detail");
+    out += &format!("{}  {}  {}\n", "-".repeat(w0), "-".repeat(w1), "-".repeat(6));
+    for r in rows {
+        out += &format!("{:<w0$}  {:>w1$}  {}\n", r.name, r.value, r.detail);
+    }
+    out
+}

@@ -1,0 +1,309 @@
+//! One keyframe, start to finish: workspace check, IK, planning, stepping the physics along
+//! the timed path, then the gripper (rlbench18.md 1.6).
+
+use crate::collision::RobotCollisionModel;
+use crate::math::{rotation_angle_between, DPose3};
+use crate::planner::{self, PlanError, Problem};
+use crate::trajectory::Trajectory;
+use crate::world::World;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Motion {
+    /// Collision-aware: a direct joint-space move if it is free, else RRT-connect.
+    Planned,
+    /// A straight line of the tool centre in Cartesian space.
+    Linear,
+}
+
+/// A keyframe action: where the tool centre goes, what the gripper does on arrival, and
+/// whether the way there may touch task objects.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Keyframe {
+    /// Tool-centre pose in the world frame.
+    pub pose: DPose3,
+    /// Gripper open fraction after arriving: 1 open, 0 closed, values between close part-way.
+    pub gripper_open: f64,
+    pub ignore_collisions: bool,
+    pub motion: Motion,
+}
+
+impl Keyframe {
+    pub fn planned(pose: DPose3, gripper_open: f64, ignore_collisions: bool) -> Self {
+        Self { pose, gripper_open, ignore_collisions, motion: Motion::Planned }
+    }
+    pub fn linear(pose: DPose3, gripper_open: f64, ignore_collisions: bool) -> Self {
+        Self { pose, gripper_open, ignore_collisions, motion: Motion::Linear }
+    }
+}
+
+/// How a keyframe ended. Planner failures are kept apart from the rest because evaluations
+/// report success with and without them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    Reached,
+    /// The step monitor asked to stop (the task succeeded mid-motion).
+    Stopped,
+    OutsideWorkspace,
+    NoIkSolution,
+    PlannerFailure,
+    PhysicsInstability,
+}
+
+impl Outcome {
+    pub fn is_failure(self) -> bool {
+        !matches!(self, Outcome::Reached | Outcome::Stopped)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KeyframeReport {
+    pub outcome: Outcome,
+    pub detail: String,
+    pub ik_solutions: usize,
+    /// True when a collision-free plan failed and the motion was planned ignoring task objects.
+    pub ignored_collisions: bool,
+    pub waypoints: usize,
+    pub plan_wall_seconds: f64,
+    pub motion_seconds: f64,
+    pub steps: usize,
+    pub attached: Vec<String>,
+    pub released: Vec<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepControl {
+    Continue,
+    Stop,
+}
+
+/// A joint-space path to a keyframe pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    pub path: Vec<Vec<f64>>,
+    pub ik_solutions: usize,
+    pub ignored_collisions: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlanFailure {
+    OutsideWorkspace,
+    NoIk,
+    Planner(String),
+}
+
+/// Cartesian interpolation step of linear motions (m, rad).
+const LINEAR_STEP: (f64, f64) = (0.005, 0.03);
+/// A joint moving more than this between two linear-path samples means a flip of the IK
+/// branch; the straight line is then not followable.
+const LINEAR_MAX_JUMP: f64 = 0.25;
+
+/// Validity of configurations against a snapshot of the world.
+struct Checker<'a> {
+    model: RobotCollisionModel,
+    obstacles: Vec<crate::collision::Obstacle>,
+    robot: &'a crate::robot::Robot,
+    gripper: f64,
+    ignore_objects: bool,
+}
+
+impl Checker<'_> {
+    fn collision(&self, q: &[f64]) -> Option<String> {
+        self.model.first_collision(&self.robot.link_poses(q, self.gripper), &self.obstacles, self.ignore_objects)
+    }
+    fn valid(&self, q: &[f64]) -> bool {
+        self.collision(q).is_none()
+    }
+}
+
+fn mix(seed: u64, k: u64) -> u64 {
+    let mut z = seed ^ k.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+impl World {
+    fn checker(&self, ignore_objects: bool) -> Checker<'_> {
+        Checker {
+            model: self.robot_collision_model(),
+            obstacles: self.obstacles(),
+            robot: &self.robot,
+            gripper: self.gripper_value(),
+            ignore_objects,
+        }
+    }
+
+    /// Why the configuration `q` collides in the current scene, if it does.
+    pub fn collision_at(&self, q: &[f64], ignore_collisions: bool) -> Option<String> {
+        self.checker(ignore_collisions).collision(q)
+    }
+
+    /// Plans from the current configuration to `target`. Without `ignore_collisions` a
+    /// collision-free plan is tried first and, as RLBench does, a plan ignoring task objects
+    /// next; the table and the robot itself are never ignored.
+    pub fn plan_to(&self, target: &DPose3, motion: crate::execute::Motion, ignore_collisions: bool, seed: u64) -> Result<Plan, PlanFailure> {
+        if !self.config.workspace.contains(target.translation) {
+            return Err(PlanFailure::OutsideWorkspace);
+        }
+        let start = self.arm_q().to_vec();
+        let goals = self.robot.ik(target, &start);
+        if goals.is_empty() {
+            return Err(PlanFailure::NoIk);
+        }
+        let modes: &[bool] = if ignore_collisions { &[true] } else { &[false, true] };
+        let mut last = String::new();
+        for &ignore in modes {
+            let checker = self.checker(ignore);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let result = match motion {
+                Motion::Planned => self.plan_joint_space(&checker, &start, &goals, &mut rng),
+                Motion::Linear => self.plan_linear(&checker, &start, target),
+            };
+            match result {
+                Ok(path) => return Ok(Plan { path, ik_solutions: goals.len(), ignored_collisions: ignore && !ignore_collisions }),
+                Err(e) => last = if ignore { format!("{e} (ignoring task objects)") } else { e },
+            }
+        }
+        Err(PlanFailure::Planner(last))
+    }
+
+    fn plan_joint_space(&self, checker: &Checker, start: &[f64], goals: &[Vec<f64>], rng: &mut ChaCha8Rng) -> Result<Vec<Vec<f64>>, String> {
+        let lower = self.robot.arm.chain.lower(&self.robot.model);
+        let upper = self.robot.arm.chain.upper(&self.robot.model);
+        // A start already touching something (a pushed block, the object just grasped on the
+        // table) must be left: the pairs colliding at the start are allowed for this plan.
+        let start_checker;
+        let checker = if checker.valid(start) {
+            checker
+        } else {
+            start_checker = Checker { model: allow_start_contacts(checker, start), obstacles: checker.obstacles.clone(), ..*checker };
+            &start_checker
+        };
+        let valid = |q: &[f64]| checker.valid(q);
+        let problem = Problem { lower: &lower, upper: &upper, valid: &valid };
+        planner::plan(&problem, start, goals, &self.config.planner, rng).map_err(|e: PlanError| match e {
+            PlanError::StartInvalid => format!("the start configuration collides: {}", checker.collision(start).unwrap_or_default()),
+            PlanError::NoValidGoal => {
+                format!("all {} IK solutions collide (first: {})", goals.len(), checker.collision(&goals[0]).unwrap_or_default())
+            }
+            other => other.to_string(),
+        })
+    }
+
+    fn plan_linear(&self, checker: &Checker, start: &[f64], target: &DPose3) -> Result<Vec<Vec<f64>>, String> {
+        let from = self.robot.tcp_pose(start);
+        let dist = (target.translation - from.translation).length();
+        let angle = rotation_angle_between(from.rotation, target.rotation);
+        let n = ((dist / LINEAR_STEP.0).max(angle / LINEAR_STEP.1).ceil() as usize).max(1);
+        let start_checker;
+        let checker = if checker.valid(start) {
+            checker
+        } else {
+            start_checker = Checker { model: allow_start_contacts(checker, start), obstacles: checker.obstacles.clone(), ..*checker };
+            &start_checker
+        };
+        let mut path = vec![start.to_vec()];
+        for k in 1..=n {
+            let t = k as f64 / n as f64;
+            let pose = DPose3::from_parts(from.translation.lerp(target.translation, t), from.rotation.slerp(target.rotation, t));
+            let prev = path.last().unwrap().clone();
+            let q = self.robot.ik(&pose, &prev).into_iter().next().ok_or_else(|| format!("no IK solution {:.0}% along the straight line", t * 100.0))?;
+            if q.iter().zip(&prev).any(|(a, b)| (a - b).abs() > LINEAR_MAX_JUMP) {
+                return Err(format!("the straight line passes a singularity {:.0}% along", t * 100.0));
+            }
+            let lower = self.robot.arm.chain.lower(&self.robot.model);
+            let upper = self.robot.arm.chain.upper(&self.robot.model);
+            let valid = |q: &[f64]| checker.valid(q);
+            let problem = Problem { lower: &lower, upper: &upper, valid: &valid };
+            if !planner::edge_valid(&problem, &prev, &q, self.config.planner.edge_resolution) {
+                let why = checker.collision(&q).unwrap_or_else(|| "between samples".into());
+                return Err(format!("the straight line collides {:.0}% along: {why}", t * 100.0));
+            }
+            path.push(q);
+        }
+        Ok(path)
+    }
+
+    /// Runs one keyframe: plan, move (calling `monitor` after every physics step; `Stop` ends
+    /// the keyframe at once), then actuate the gripper.
+    pub fn execute_keyframe(&mut self, kf: &Keyframe, monitor: &mut dyn FnMut(&World) -> StepControl) -> KeyframeReport {
+        let seed = mix(self.seed(), self.keyframes_run);
+        self.keyframes_run += 1;
+        let mut report = KeyframeReport {
+            outcome: Outcome::Reached,
+            detail: String::new(),
+            ik_solutions: 0,
+            ignored_collisions: false,
+            waypoints: 0,
+            plan_wall_seconds: 0.0,
+            motion_seconds: 0.0,
+            steps: 0,
+            attached: Vec::new(),
+            released: Vec::new(),
+        };
+        let t0 = std::time::Instant::now();
+        let plan = self.plan_to(&kf.pose, kf.motion, kf.ignore_collisions, seed);
+        report.plan_wall_seconds = t0.elapsed().as_secs_f64();
+        let plan = match plan {
+            Ok(p) => p,
+            Err(f) => {
+                (report.outcome, report.detail) = match f {
+                    PlanFailure::OutsideWorkspace => (Outcome::OutsideWorkspace, format!("target {:?} is outside the workspace", kf.pose.translation.to_array())),
+                    PlanFailure::NoIk => (Outcome::NoIkSolution, "no IK solution inside the joint limits".into()),
+                    PlanFailure::Planner(why) => (Outcome::PlannerFailure, why),
+                };
+                return report;
+            }
+        };
+        report.ik_solutions = plan.ik_solutions;
+        report.ignored_collisions = plan.ignored_collisions;
+        report.waypoints = plan.path.len();
+
+        let vmax: Vec<f64> = self.robot.arm_velocity_limits().iter().map(|v| v.min(10.0) * self.config.speed_scale).collect();
+        let traj = Trajectory::new(plan.path, &vmax, self.config.accel);
+        report.motion_seconds = traj.duration();
+        let n = (traj.duration() / self.config.dt).ceil() as usize;
+        let gripper = self.gripper_value();
+        for k in 1..=n {
+            let (q, qd) = traj.sample(k as f64 * self.config.dt);
+            let qd = if k == n { vec![0.0; qd.len()] } else { qd };
+            self.command(&q, &qd, gripper);
+            report.steps += 1;
+            if let Err(e) = self.step() {
+                report.outcome = Outcome::PhysicsInstability;
+                report.detail = e.0;
+                return report;
+            }
+            if monitor(self) == StepControl::Stop {
+                report.outcome = Outcome::Stopped;
+                return report;
+            }
+        }
+        let mut observe = |w: &World| {
+            monitor(w);
+        };
+        match self.actuate_gripper(kf.gripper_open, &mut observe) {
+            Ok(g) => {
+                report.steps += g.steps;
+                report.attached = g.attached.iter().map(|&o| self.objects[o].name.clone()).collect();
+                report.released = g.released.iter().map(|&o| self.objects[o].name.clone()).collect();
+            }
+            Err(e) => {
+                report.outcome = Outcome::PhysicsInstability;
+                report.detail = e.0;
+            }
+        }
+        report
+    }
+}
+
+/// The collision model without the pairs that collide at `start`.
+fn allow_start_contacts(checker: &Checker, start: &[f64]) -> RobotCollisionModel {
+    let poses = checker.robot.link_poses(start, checker.gripper);
+    checker.model.without_colliding(&poses, &checker.obstacles, checker.ignore_objects)
+}

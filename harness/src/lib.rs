@@ -1,0 +1,24 @@
+//! The world every task and policy plugs into: robot models from URDF, kinematics and IK,
+//! collision checking and planning, rapier physics with grasping, and keyframe execution.
+
+pub mod bench;
+pub mod collision;
+pub mod error;
+pub mod execute;
+pub mod geometry;
+pub mod gripper;
+pub mod kinematics;
+pub mod math;
+pub mod model;
+pub mod planner;
+pub mod robot;
+pub mod scenarios;
+pub mod trajectory;
+pub mod ur5_ik;
+pub mod urdf;
+pub mod world;
+
+pub use error::LoadError;
+pub use execute::{Keyframe, KeyframeReport, Motion, Outcome, StepControl};
+pub use robot::Robot;
+pub use world::{World, WorldConfig};

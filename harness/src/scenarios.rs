@@ -1,0 +1,76 @@
+//! Built-in scenes used by the command line, the tests and the benchmarks before any task
+//! exists: a block to pick, and a wall to reach over.
+
+use crate::error::LoadError;
+use crate::execute::Keyframe;
+use crate::math::{DPose3, DQuat, DVec3};
+use crate::robot::top_down;
+use crate::world::{BodyKind, ObjectId, ObjectSpec, World, TABLE_TOP};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+pub const BLOCK_HALF: f64 = 0.02;
+
+/// A 4 cm, 50 g red block at a seeded place and yaw in front of the robot, settled.
+pub fn pick_scene(seed: u64) -> Result<(World, ObjectId), LoadError> {
+    let mut world = World::with_default_robot(seed)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let x = rng.random_range(0.15..0.45);
+    let y = rng.random_range(-0.2..0.2);
+    let yaw = rng.random_range(-std::f64::consts::FRAC_PI_4..std::f64::consts::FRAC_PI_4);
+    let pose = DPose3::from_parts(DVec3::new(x, y, TABLE_TOP + BLOCK_HALF), DQuat::from_rotation_z(yaw));
+    let block = world.add_object(ObjectSpec::cuboid("block", DVec3::splat(BLOCK_HALF), pose, 0.05, [0.85, 0.1, 0.1, 1.0]));
+    world.settle(10).map_err(|e| LoadError::new(std::path::Path::new("pick_scene"), "", e.0))?;
+    Ok((world, block))
+}
+
+/// Yaw of a pose's x axis about world z, folded into [-pi/4, pi/4] (a box is symmetric under
+/// quarter turns, and the gripper under half turns).
+pub fn box_grasp_yaw(pose: &DPose3) -> f64 {
+    let x = pose.rotation * DVec3::X;
+    let yaw = x.y.atan2(x.x);
+    let q = std::f64::consts::FRAC_PI_2;
+    yaw - (yaw / q).round() * q
+}
+
+/// Above the block, down onto it, close, lift 20 cm.
+pub fn pick_keyframes(world: &World, block: ObjectId) -> Vec<Keyframe> {
+    let p = world.object_pose(block);
+    let rot = top_down(box_grasp_yaw(&p));
+    let at = |dz: f64| DPose3::from_parts(p.translation + DVec3::new(0.0, 0.0, dz), rot);
+    vec![
+        Keyframe::planned(at(0.12), 1.0, false),
+        Keyframe::linear(at(0.005), 0.0, true),
+        Keyframe::linear(at(0.20), 0.0, false),
+    ]
+}
+
+/// The standard planning problem: a wall of five fixed boxes, 25 cm tall, across the table
+/// between the start and the goal, so the arm has to reach over it.
+pub fn wall_scene(seed: u64) -> Result<World, LoadError> {
+    let mut world = World::with_default_robot(seed)?;
+    for i in 0..5 {
+        let y = -0.24 + 0.12 * i as f64;
+        let half = DVec3::new(0.02, 0.06, 0.125);
+        let pose = DPose3::from_translation(DVec3::new(0.30, y, TABLE_TOP + half.z));
+        let mut spec = ObjectSpec::cuboid(&format!("wall_{i}"), half, pose, 1.0, [0.6, 0.45, 0.3, 1.0]);
+        spec.kind = BodyKind::Fixed;
+        spec.graspable = false;
+        world.add_object(spec);
+    }
+    let start = wall_start_pose();
+    if let Some(q) = world.robot.ik(&start, &world.robot.home.clone()).into_iter().next() {
+        world.set_arm_configuration(&q);
+    }
+    Ok(world)
+}
+
+/// Tool pose before the wall, top-down, 10 cm above the table.
+pub fn wall_start_pose() -> DPose3 {
+    DPose3::from_parts(DVec3::new(0.12, 0.0, TABLE_TOP + 0.10), top_down(0.0))
+}
+
+/// Tool pose behind the wall.
+pub fn wall_goal_pose() -> DPose3 {
+    DPose3::from_parts(DVec3::new(0.48, 0.05, TABLE_TOP + 0.10), top_down(0.0))
+}

@@ -1,0 +1,183 @@
+//! `kt`: the command line of the Keyframe Transporter harness.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use harness::math::{pose_json, DPose3};
+use harness::model::{JointKind, RobotModel};
+use harness::urdf::{load_urdf, LoadOptions};
+use harness::{scenarios, Outcome, Robot, StepControl};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "kt", version, about = "Simulation-in-the-loop harness for keyframe imitation learning")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print a robot's kinematic chain and, with --fk, the pose of its tool frame.
+    Robot {
+        /// URDF file (default: the built-in UR5 with a Robotiq 2F-85).
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+        /// Joint values (rad or m) in the order of the printed chain; missing trailing ones are 0.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        fk: Option<Vec<f64>>,
+        /// Report this link instead of the tool frame.
+        #[arg(long)]
+        link: Option<String>,
+        /// Extra directories searched for package:// URIs (before ROS_PACKAGE_PATH).
+        #[arg(long = "package-path")]
+        package_path: Vec<PathBuf>,
+    },
+    /// Pick a block from the table and lift it with the planner and physics.
+    PickDemo {
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Benchmarks, printed as a table.
+    Bench {
+        #[command(subcommand)]
+        what: BenchWhat,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchWhat {
+    /// IK, collision checks, planning and physics stepping.
+    World {
+        /// Planning problems (seeds) to time.
+        #[arg(long, default_value_t = 100)]
+        plans: usize,
+    },
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Robot { urdf, fk, link, package_path } => robot(urdf, fk, link, package_path),
+        Command::PickDemo { seed } => pick_demo(seed),
+        Command::Bench { what: BenchWhat::World { plans } } => {
+            let rows = harness::bench::world_benchmarks(plans.max(1), &mut |stage| eprintln!("running: {stage}"))?;
+            print!("{}", harness::bench::format_table(&rows));
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn robot(urdf: Option<PathBuf>, fk: Option<Vec<f64>>, link: Option<String>, package_path: Vec<PathBuf>) -> Result<ExitCode> {
+    let model: RobotModel = match &urdf {
+        Some(path) => load_urdf(path, &LoadOptions { package_paths: package_path })?,
+        None => Robot::ur5_robotiq()?.model,
+    };
+    let origin = |p: &DPose3| {
+        let (x, y, z) = p.rotation.to_euler(harness::math::EulerRot::ZYX);
+        format!("xyz [{:.6}, {:.6}, {:.6}] rpy [{:.6}, {:.6}, {:.6}]", p.translation.x, p.translation.y, p.translation.z, z, y, x)
+    };
+    let source = urdf.as_ref().map_or("built-in UR5 + Robotiq 2F-85".to_string(), |p| p.display().to_string());
+    println!("robot \"{}\" ({source}): {} links, {} joints, root link \"{}\"", model.name, model.links.len(), model.joints.len(), model.links[model.root].name);
+    println!("chain (the order of --fk values):");
+    let actuated = model.actuated_joints();
+    for (k, &j) in actuated.iter().enumerate() {
+        let joint = &model.joints[j];
+        println!(
+            "  {:>2}  {:<32} {:<10} {} -> {}  limits [{}, {}]  velocity {}  axis [{}, {}, {}]  {}",
+            k + 1,
+            joint.name,
+            joint.kind.name(),
+            model.links[joint.parent].name,
+            model.links[joint.child].name,
+            joint.lower,
+            joint.upper,
+            joint.velocity,
+            joint.axis.x,
+            joint.axis.y,
+            joint.axis.z,
+            origin(&joint.origin)
+        );
+    }
+    for joint in &model.joints {
+        if let Some(m) = joint.mimic {
+            println!("  mimic: {} = {} * {} + {}", joint.name, m.multiplier, model.joints[m.joint].name, m.offset);
+        }
+    }
+    println!("fixed frames:");
+    for joint in model.joints.iter().filter(|j| j.kind == JointKind::Fixed) {
+        println!("  {:<36} {} -> {}  {}", joint.name, model.links[joint.parent].name, model.links[joint.child].name, origin(&joint.origin));
+    }
+    let target = match &link {
+        Some(name) => model.link_index(name).with_context(|| format!("no link named \"{name}\" in {source}"))?,
+        None => model.default_tool_link(),
+    };
+    let base = model.link_index("base_link").unwrap_or(model.root);
+    println!("tool frame: {}  (relative to {})", model.links[target].name, model.links[base].name);
+    if let Some(values) = fk {
+        if values.len() > actuated.len() {
+            bail!("--fk has {} values but the chain has {} joints", values.len(), actuated.len());
+        }
+        for (k, (&v, &j)) in values.iter().zip(&actuated).enumerate() {
+            let joint = &model.joints[j];
+            if !v.is_finite() || v < joint.lower - 1e-9 || v > joint.upper + 1e-9 {
+                bail!("--fk value {} ({v}) is outside the limits [{}, {}] of joint \"{}\"", k + 1, joint.lower, joint.upper, joint.name);
+            }
+        }
+        let poses = model.link_poses(&model.expand(&values));
+        let pose = poses[base].inverse() * poses[target];
+        println!("{}", pose_json(&pose));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn pick_demo(seed: u64) -> Result<ExitCode> {
+    let t_start = Instant::now();
+    let (mut world, block) = scenarios::pick_scene(seed)?;
+    let t_scene = t_start.elapsed();
+    let start = world.object_pose(block).translation;
+    println!("pick-demo seed {seed}: block at [{:.3}, {:.3}, {:.3}], scene built in {:.1} ms", start.x, start.y, start.z, t_scene.as_secs_f64() * 1e3);
+    let keyframes = scenarios::pick_keyframes(&world, block);
+    let names = ["pre-grasp", "grasp", "lift"];
+    for (kf, name) in keyframes.iter().zip(names) {
+        let t = Instant::now();
+        let report = world.execute_keyframe(kf, &mut |_| StepControl::Continue);
+        println!(
+            "  {name:<9} {:?}{}  plan {:.1} ms, motion {:.2} s simulated in {} steps, wall {:.1} ms{}{}",
+            report.outcome,
+            if report.detail.is_empty() { String::new() } else { format!(" ({})", report.detail) },
+            report.plan_wall_seconds * 1e3,
+            report.motion_seconds,
+            report.steps,
+            t.elapsed().as_secs_f64() * 1e3,
+            if report.attached.is_empty() { String::new() } else { format!(", grasped {}", report.attached.join(", ")) },
+            if report.ignored_collisions { ", planned ignoring task objects" } else { "" },
+        );
+        if report.outcome != Outcome::Reached {
+            println!("result: FAILED at {name}");
+            return Ok(ExitCode::FAILURE);
+        }
+    }
+    let lifted = world.object_pose(block).translation.z - harness::world::TABLE_TOP - scenarios::BLOCK_HALF;
+    let held = world.held_objects().contains(&block);
+    println!("  lifted: block bottom {:.3} m above the table, held: {held}", lifted);
+    let t = Instant::now();
+    world.open_gripper(&mut |_| {})?;
+    world.settle(240)?;
+    let after = world.object_pose(block).translation.z - harness::world::TABLE_TOP - scenarios::BLOCK_HALF;
+    println!("  released: block bottom {:.3} m above the table after 1 s, wall {:.1} ms", after, t.elapsed().as_secs_f64() * 1e3);
+    println!("total wall time {:.2} s, simulated {:.2} s", t_start.elapsed().as_secs_f64(), world.time());
+    let ok = held && lifted >= 0.10 && after < 0.01;
+    println!("result: {}", if ok { "SUCCESS" } else { "FAILED" });
+    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
