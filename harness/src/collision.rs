@@ -60,8 +60,13 @@ pub struct RobotCollisionModel {
     pub shapes: Vec<RobotShape>,
     /// Index pairs into `shapes` checked for self-collision.
     pub self_pairs: Vec<(usize, usize)>,
-    /// (shape, obstacle index) pairs not checked: contacts present when a plan started.
-    pub allowed_obstacles: Vec<(usize, usize)>,
+    /// Penetration (m) tolerated between a shape and an obstacle.
+    pub tolerance: f32,
+    /// (shape, obstacle index) pairs in contact when a plan started: checked with
+    /// [`CONTACT_TOLERANCE`] whatever `tolerance` is.
+    pub relaxed: Vec<(usize, usize)>,
+    /// (shape, obstacle index) pairs not checked: already penetrating when a plan started.
+    pub exempt: Vec<(usize, usize)>,
 }
 
 impl RobotCollisionModel {
@@ -104,7 +109,7 @@ impl RobotCollisionModel {
                 pairs.push((i, k));
             }
         }
-        let mut this = Self { shapes, self_pairs: pairs, allowed_obstacles: Vec::new() };
+        let mut this = Self { shapes, self_pairs: pairs, tolerance: CONTACT_TOLERANCE, relaxed: Vec::new(), exempt: Vec::new() };
         for config in reference_configs {
             let poses = model.link_poses(config);
             let placed = this.place(&poses);
@@ -147,10 +152,11 @@ impl RobotCollisionModel {
                 if ignore_objects && o.class == ObstacleClass::TaskObject {
                     continue;
                 }
-                if !aabbs[i].intersects(&o.aabb) || self.allowed_obstacles.contains(&(i, oi)) {
+                if !aabbs[i].intersects(&o.aabb) || self.exempt.contains(&(i, oi)) {
                     continue;
                 }
-                if penetrates(pose, &*s.shape, &o.pose, &*o.shape) {
+                let tol = if self.relaxed.contains(&(i, oi)) { CONTACT_TOLERANCE } else { self.tolerance };
+                if penetrates(pose, &*s.shape, &o.pose, &*o.shape, tol) {
                     return Some(format!("{} hits {}", s.label, o.name));
                 }
             }
@@ -165,11 +171,15 @@ impl RobotCollisionModel {
 }
 
 impl RobotCollisionModel {
-    /// A copy that no longer checks the pairs colliding at these link poses (for leaving a
-    /// start configuration that is already in contact).
-    pub fn without_colliding(&self, link_poses: &[DPose3], obstacles: &[Obstacle], ignore_objects: bool) -> Self {
+    /// The model a planner searches with: no penetration at all, except that contacts present
+    /// at `start` (a grasped block on the table, a pad against what it pushed) keep the usual
+    /// tolerance, and pairs already deeper than that at `start`, and self pairs colliding
+    /// there, are not checked. Searching stricter than [`CONTACT_TOLERANCE`] leaves a margin
+    /// for what happens between two checked configurations of an edge.
+    pub fn for_planning(&self, start_link_poses: &[DPose3], obstacles: &[Obstacle], ignore_objects: bool) -> Self {
         let mut out = self.clone();
-        let placed = self.place(link_poses);
+        out.tolerance = 0.0;
+        let placed = self.place(start_link_poses);
         for (i, (pose, s)) in placed.iter().enumerate() {
             if s.is_root {
                 continue;
@@ -178,8 +188,10 @@ impl RobotCollisionModel {
                 if ignore_objects && o.class == ObstacleClass::TaskObject {
                     continue;
                 }
-                if penetrates(pose, &*s.shape, &o.pose, &*o.shape) {
-                    out.allowed_obstacles.push((i, oi));
+                if penetrates(pose, &*s.shape, &o.pose, &*o.shape, CONTACT_TOLERANCE) {
+                    out.exempt.push((i, oi));
+                } else if penetrates(pose, &*s.shape, &o.pose, &*o.shape, 0.0) {
+                    out.relaxed.push((i, oi));
                 }
             }
         }
@@ -192,11 +204,12 @@ fn shapes_intersect(a: &(Pose, &RobotShape), b: &(Pose, &RobotShape)) -> bool {
     query::intersection_test(&a.0, &*a.1.shape, &b.0, &*b.1.shape).map(|r| r.intersecting).unwrap_or(false)
 }
 
-/// Whether two shapes overlap by more than [`CONTACT_TOLERANCE`].
-fn penetrates(p1: &Pose, s1: &dyn parry3d::shape::Shape, p2: &Pose, s2: &dyn parry3d::shape::Shape) -> bool {
+/// Whether two shapes overlap by more than `tolerance`.
+fn penetrates(p1: &Pose, s1: &dyn parry3d::shape::Shape, p2: &Pose, s2: &dyn parry3d::shape::Shape, tolerance: f32) -> bool {
     match query::intersection_test(p1, s1, p2, s2) {
+        Ok(r) if r.intersecting && tolerance <= 0.0 => true,
         Ok(r) if r.intersecting => match query::contact(p1, s1, p2, s2, 0.0) {
-            Ok(Some(c)) => c.dist < -CONTACT_TOLERANCE,
+            Ok(Some(c)) => c.dist < -tolerance,
             Ok(None) => false,
             // No penetration depth for this pair (e.g. deep inside a mesh): count it.
             Err(_) => true,

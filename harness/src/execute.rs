@@ -172,18 +172,17 @@ impl World {
         Err(PlanFailure::Planner(last))
     }
 
+    /// Plans in joint space from `start` to any of `goals` with the world's planner settings.
+    pub fn plan_joint(&self, start: &[f64], goals: &[Vec<f64>], ignore_collisions: bool, seed: u64) -> Result<Vec<Vec<f64>>, String> {
+        let checker = self.checker(ignore_collisions);
+        self.plan_joint_space(&checker, start, goals, &mut ChaCha8Rng::seed_from_u64(seed))
+    }
+
     fn plan_joint_space(&self, checker: &Checker, start: &[f64], goals: &[Vec<f64>], rng: &mut ChaCha8Rng) -> Result<Vec<Vec<f64>>, String> {
         let lower = self.robot.arm.chain.lower(&self.robot.model);
         let upper = self.robot.arm.chain.upper(&self.robot.model);
-        // A start already touching something (a pushed block, the object just grasped on the
-        // table) must be left: the pairs colliding at the start are allowed for this plan.
-        let start_checker;
-        let checker = if checker.valid(start) {
-            checker
-        } else {
-            start_checker = Checker { model: allow_start_contacts(checker, start), obstacles: checker.obstacles.clone(), ..*checker };
-            &start_checker
-        };
+        let planning = planning_checker(checker, start);
+        let checker = &planning;
         let valid = |q: &[f64]| checker.valid(q);
         let problem = Problem { lower: &lower, upper: &upper, valid: &valid };
         planner::plan(&problem, start, goals, &self.config.planner, rng).map_err(|e: PlanError| match e {
@@ -200,13 +199,8 @@ impl World {
         let dist = (target.translation - from.translation).length();
         let angle = rotation_angle_between(from.rotation, target.rotation);
         let n = ((dist / LINEAR_STEP.0).max(angle / LINEAR_STEP.1).ceil() as usize).max(1);
-        let start_checker;
-        let checker = if checker.valid(start) {
-            checker
-        } else {
-            start_checker = Checker { model: allow_start_contacts(checker, start), obstacles: checker.obstacles.clone(), ..*checker };
-            &start_checker
-        };
+        let planning = planning_checker(checker, start);
+        let checker = &planning;
         let mut path = vec![start.to_vec()];
         for k in 1..=n {
             let t = k as f64 / n as f64;
@@ -302,8 +296,10 @@ impl World {
     }
 }
 
-/// The collision model without the pairs that collide at `start`.
-fn allow_start_contacts(checker: &Checker, start: &[f64]) -> RobotCollisionModel {
+/// The stricter checker a plan from `start` searches with (see
+/// [`RobotCollisionModel::for_planning`]).
+fn planning_checker<'a>(checker: &Checker<'a>, start: &[f64]) -> Checker<'a> {
     let poses = checker.robot.link_poses(start, checker.gripper);
-    checker.model.without_colliding(&poses, &checker.obstacles, checker.ignore_objects)
+    let model = checker.model.for_planning(&poses, &checker.obstacles, checker.ignore_objects);
+    Checker { model, obstacles: checker.obstacles.clone(), ..*checker }
 }

@@ -110,7 +110,7 @@ impl Robot {
             closed_value,
             gripper_links,
             finger_links,
-            collision: RobotCollisionModel { shapes: Vec::new(), self_pairs: Vec::new(), allowed_obstacles: Vec::new() },
+            collision: RobotCollisionModel { shapes: Vec::new(), self_pairs: Vec::new(), tolerance: 0.0, relaxed: Vec::new(), exempt: Vec::new() },
             home: Vec::new(),
         };
         let nominal = [0.0, -std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, 0.0];

@@ -74,3 +74,17 @@ pub fn wall_start_pose() -> DPose3 {
 pub fn wall_goal_pose() -> DPose3 {
     DPose3::from_parts(DVec3::new(0.48, 0.05, TABLE_TOP + 0.10), top_down(0.0))
 }
+
+/// The wall problem in joint space: the start configuration and the collision-free goal
+/// configuration on the same IK branch (the closest one). The straight joint-space line
+/// between them runs through the wall, so only a detour over it solves the problem.
+pub fn wall_problem(world: &World) -> (Vec<f64>, Vec<f64>) {
+    let start = world.arm_q().to_vec();
+    let goal = world
+        .robot
+        .ik(&wall_goal_pose(), &start)
+        .into_iter()
+        .find(|q| world.collision_at(q, false).is_none())
+        .expect("the wall goal has a collision-free IK solution");
+    (start, goal)
+}
