@@ -78,17 +78,31 @@ fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
-fn robot(urdf: Option<PathBuf>, fk: Option<Vec<f64>>, link: Option<String>, package_path: Vec<PathBuf>) -> Result<ExitCode> {
+fn robot(
+    urdf: Option<PathBuf>,
+    fk: Option<Vec<f64>>,
+    link: Option<String>,
+    package_path: Vec<PathBuf>,
+) -> Result<ExitCode> {
     let model: RobotModel = match &urdf {
         Some(path) => load_urdf(path, &LoadOptions { package_paths: package_path })?,
         None => Robot::ur5_robotiq()?.model,
     };
     let origin = |p: &DPose3| {
         let (x, y, z) = p.rotation.to_euler(harness::math::EulerRot::ZYX);
-        format!("xyz [{:.6}, {:.6}, {:.6}] rpy [{:.6}, {:.6}, {:.6}]", p.translation.x, p.translation.y, p.translation.z, z, y, x)
+        format!(
+            "xyz [{:.6}, {:.6}, {:.6}] rpy [{:.6}, {:.6}, {:.6}]",
+            p.translation.x, p.translation.y, p.translation.z, z, y, x
+        )
     };
     let source = urdf.as_ref().map_or("built-in UR5 + Robotiq 2F-85".to_string(), |p| p.display().to_string());
-    println!("robot \"{}\" ({source}): {} links, {} joints, root link \"{}\"", model.name, model.links.len(), model.joints.len(), model.links[model.root].name);
+    println!(
+        "robot \"{}\" ({source}): {} links, {} joints, root link \"{}\"",
+        model.name,
+        model.links.len(),
+        model.joints.len(),
+        model.links[model.root].name
+    );
     println!("chain (the order of --fk values):");
     let actuated = model.actuated_joints();
     for (k, &j) in actuated.iter().enumerate() {
@@ -116,7 +130,13 @@ fn robot(urdf: Option<PathBuf>, fk: Option<Vec<f64>>, link: Option<String>, pack
     }
     println!("fixed frames:");
     for joint in model.joints.iter().filter(|j| j.kind == JointKind::Fixed) {
-        println!("  {:<36} {} -> {}  {}", joint.name, model.links[joint.parent].name, model.links[joint.child].name, origin(&joint.origin));
+        println!(
+            "  {:<36} {} -> {}  {}",
+            joint.name,
+            model.links[joint.parent].name,
+            model.links[joint.child].name,
+            origin(&joint.origin)
+        );
     }
     let target = match &link {
         Some(name) => model.link_index(name).with_context(|| format!("no link named \"{name}\" in {source}"))?,
@@ -131,7 +151,13 @@ fn robot(urdf: Option<PathBuf>, fk: Option<Vec<f64>>, link: Option<String>, pack
         for (k, (&v, &j)) in values.iter().zip(&actuated).enumerate() {
             let joint = &model.joints[j];
             if !v.is_finite() || v < joint.lower - 1e-9 || v > joint.upper + 1e-9 {
-                bail!("--fk value {} ({v}) is outside the limits [{}, {}] of joint \"{}\"", k + 1, joint.lower, joint.upper, joint.name);
+                bail!(
+                    "--fk value {} ({v}) is outside the limits [{}, {}] of joint \"{}\"",
+                    k + 1,
+                    joint.lower,
+                    joint.upper,
+                    joint.name
+                );
             }
         }
         let poses = model.link_poses(&model.expand(&values));
@@ -146,7 +172,13 @@ fn pick_demo(seed: u64) -> Result<ExitCode> {
     let (mut world, block) = scenarios::pick_scene(seed)?;
     let t_scene = t_start.elapsed();
     let start = world.object_pose(block).translation;
-    println!("pick-demo seed {seed}: block at [{:.3}, {:.3}, {:.3}], scene built in {:.1} ms", start.x, start.y, start.z, t_scene.as_secs_f64() * 1e3);
+    println!(
+        "pick-demo seed {seed}: block at [{:.3}, {:.3}, {:.3}], scene built in {:.1} ms",
+        start.x,
+        start.y,
+        start.z,
+        t_scene.as_secs_f64() * 1e3
+    );
     let keyframes = scenarios::pick_keyframes(&world, block);
     let names = ["pre-grasp", "grasp", "lift"];
     for (kf, name) in keyframes.iter().zip(names) {
@@ -160,7 +192,11 @@ fn pick_demo(seed: u64) -> Result<ExitCode> {
             report.motion_seconds,
             report.steps,
             t.elapsed().as_secs_f64() * 1e3,
-            if report.attached.is_empty() { String::new() } else { format!(", grasped {}", report.attached.join(", ")) },
+            if report.attached.is_empty() {
+                String::new()
+            } else {
+                format!(", grasped {}", report.attached.join(", "))
+            },
             if report.ignored_collisions { ", planned ignoring task objects" } else { "" },
         );
         if report.outcome != Outcome::Reached {
@@ -175,7 +211,11 @@ fn pick_demo(seed: u64) -> Result<ExitCode> {
     world.open_gripper(&mut |_| {})?;
     world.settle(240)?;
     let after = world.object_pose(block).translation.z - harness::world::TABLE_TOP - scenarios::BLOCK_HALF;
-    println!("  released: block bottom {:.3} m above the table after 1 s, wall {:.1} ms", after, t.elapsed().as_secs_f64() * 1e3);
+    println!(
+        "  released: block bottom {:.3} m above the table after 1 s, wall {:.1} ms",
+        after,
+        t.elapsed().as_secs_f64() * 1e3
+    );
     println!("total wall time {:.2} s, simulated {:.2} s", t_start.elapsed().as_secs_f64(), world.time());
     let ok = held && lifted >= 0.10 && after < 0.01;
     println!("result: {}", if ok { "SUCCESS" } else { "FAILED" });

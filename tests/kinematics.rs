@@ -1,10 +1,10 @@
 //! Forward kinematics of the built-in UR5 against the standard DH model, and the analytic IK.
 
+use harness::kinematics::{pose_error, Chain};
 use harness::math::{DPose3, DQuat, DVec3};
 use harness::robot::{scenes_dir, UR5_URDF};
 use harness::ur5_ik::{ArmIk, UR5_DH};
 use harness::urdf::{load_urdf, LoadOptions};
-use harness::kinematics::{pose_error, Chain};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
@@ -24,7 +24,8 @@ fn dh_matrix_fk(q: &[f64]) -> [[f64; 4]; 4] {
         let (st, ct) = q[i].sin_cos();
         let (sa, ca) = UR5_DH.alpha[i].sin_cos();
         let (a, d) = (UR5_DH.a[i], UR5_DH.d[i]);
-        let m = [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]];
+        let m =
+            [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]];
         let mut r = [[0.0; 4]; 4];
         for (row, r_row) in r.iter_mut().enumerate() {
             for (col, v) in r_row.iter_mut().enumerate() {
@@ -41,7 +42,9 @@ fn fk_matches_the_dh_model() {
     let (model, chain) = ur5();
     let mut rng = ChaCha8Rng::seed_from_u64(42);
     for _ in 0..100 {
-        let q: Vec<f64> = (0..6).map(|i| if i == 2 { rng.random_range(-PI..PI) } else { rng.random_range(-2.0 * PI..2.0 * PI) }).collect();
+        let q: Vec<f64> = (0..6)
+            .map(|i| if i == 2 { rng.random_range(-PI..PI) } else { rng.random_range(-2.0 * PI..2.0 * PI) })
+            .collect();
         let urdf = chain.fk(&model, &q);
         let dh = dh_matrix_fk(&q);
         // ur_description's base_link is the DH base frame turned by pi about z.
@@ -83,7 +86,11 @@ fn ik_round_trip_on_10000_poses() {
         // The configuration the pose came from is among the solutions, and it is the closest.
         let first = &sols[0];
         assert!(first.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-6), "pose {n}: closest {first:?} is not {q:?}");
-        assert!(sols.len() <= 8 && sols.len() % 2 == 0 || q[4].sin().abs() < 1e-3, "pose {n}: {} solutions", sols.len());
+        assert!(
+            sols.len() <= 8 && sols.len() % 2 == 0 || q[4].sin().abs() < 1e-3,
+            "pose {n}: {} solutions",
+            sols.len()
+        );
         if q[4].sin().abs() > 1e-3 && q[2].sin().abs() > 1e-3 {
             generic += 1;
             counts[sols.len()] += 1;
@@ -110,7 +117,8 @@ fn analytic_ik_finds_every_numeric_solution() {
     let (model, chain) = ur5();
     let ik = ArmIk::new(&model, chain.clone());
     let mut rng = ChaCha8Rng::seed_from_u64(11);
-    let same_mod_2pi = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| harness::math::wrap_angle(x - y).abs() < 1e-3);
+    let same_mod_2pi =
+        |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| harness::math::wrap_angle(x - y).abs() < 1e-3);
     let mut equal = 0;
     let poses = 150;
     for _ in 0..poses {
@@ -127,7 +135,10 @@ fn analytic_ik_finds_every_numeric_solution() {
             }
         }
         for s in &numeric {
-            assert!(analytic.iter().any(|a| same_mod_2pi(a, s)), "numeric solution {s:?} of {q:?} is missing from the analytic set");
+            assert!(
+                analytic.iter().any(|a| same_mod_2pi(a, s)),
+                "numeric solution {s:?} of {q:?} is missing from the analytic set"
+            );
         }
         equal += (numeric.len() == analytic.len()) as usize;
     }

@@ -15,7 +15,10 @@ pub struct BenchRow {
 }
 
 /// Runs every world benchmark; `plans` sets how many seeds the planning benchmark uses.
-pub fn world_benchmarks(plans: usize, progress: &mut dyn FnMut(&str)) -> Result<Vec<BenchRow>, crate::error::LoadError> {
+pub fn world_benchmarks(
+    plans: usize,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Vec<BenchRow>, crate::error::LoadError> {
     let mut rows = Vec::new();
     let world = World::with_default_robot(0)?;
     let robot = &world.robot;
@@ -46,7 +49,8 @@ pub fn world_benchmarks(plans: usize, progress: &mut dyn FnMut(&str)) -> Result<
     let obstacles = wall.obstacles();
     let lower = wall.robot.arm.chain.lower(&wall.robot.model);
     let upper = wall.robot.arm.chain.upper(&wall.robot.model);
-    let configs: Vec<Vec<f64>> = (0..5000).map(|_| (0..6).map(|i| rng.random_range(lower[i]..upper[i])).collect()).collect();
+    let configs: Vec<Vec<f64>> =
+        (0..5000).map(|_| (0..6).map(|i| rng.random_range(lower[i]..upper[i])).collect()).collect();
     let t = Instant::now();
     let mut free = 0;
     for q in &configs {
@@ -58,7 +62,11 @@ pub fn world_benchmarks(plans: usize, progress: &mut dyn FnMut(&str)) -> Result<
     rows.push(BenchRow {
         name: "collision check per configuration".into(),
         value: format!("{:.2} us", per * 1e6),
-        detail: format!("wall scene, {} obstacles, FK included, {:.0}% free", obstacles.len(), 100.0 * free as f64 / configs.len() as f64),
+        detail: format!(
+            "wall scene, {} obstacles, FK included, {:.0}% free",
+            obstacles.len(),
+            100.0 * free as f64 / configs.len() as f64
+        ),
     });
 
     progress("planning");
@@ -66,7 +74,9 @@ pub fn world_benchmarks(plans: usize, progress: &mut dyn FnMut(&str)) -> Result<
     let mut solved = 0;
     for seed in 0..plans as u64 {
         let t = Instant::now();
-        let ok = wall.plan_to(&scenarios::wall_goal_pose(), Motion::Planned, false, seed).is_ok_and(|p| !p.ignored_collisions);
+        let ok = wall
+            .plan_to(&scenarios::wall_goal_pose(), Motion::Planned, false, seed)
+            .is_ok_and(|p| !p.ignored_collisions);
         times.push(t.elapsed().as_secs_f64());
         solved += ok as usize;
     }

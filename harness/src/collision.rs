@@ -109,11 +109,13 @@ impl RobotCollisionModel {
                 pairs.push((i, k));
             }
         }
-        let mut this = Self { shapes, self_pairs: pairs, tolerance: CONTACT_TOLERANCE, relaxed: Vec::new(), exempt: Vec::new() };
+        let mut this =
+            Self { shapes, self_pairs: pairs, tolerance: CONTACT_TOLERANCE, relaxed: Vec::new(), exempt: Vec::new() };
         for config in reference_configs {
             let poses = model.link_poses(config);
             let placed = this.place(&poses);
-            let keep: Vec<(usize, usize)> = this.self_pairs.iter().copied().filter(|&(i, k)| !shapes_intersect(&placed[i], &placed[k])).collect();
+            let keep: Vec<(usize, usize)> =
+                this.self_pairs.iter().copied().filter(|&(i, k)| !shapes_intersect(&placed[i], &placed[k])).collect();
             drop(placed);
             this.self_pairs = keep;
         }
@@ -141,7 +143,12 @@ impl RobotCollisionModel {
 
     /// The first collision found at these link poses, or `None`. Obstacles of class
     /// `TaskObject` are skipped when `ignore_objects` is set.
-    pub fn first_collision(&self, link_poses: &[DPose3], obstacles: &[Obstacle], ignore_objects: bool) -> Option<String> {
+    pub fn first_collision(
+        &self,
+        link_poses: &[DPose3],
+        obstacles: &[Obstacle],
+        ignore_objects: bool,
+    ) -> Option<String> {
         let placed = self.place(link_poses);
         let aabbs: Vec<Aabb> = placed.iter().map(|(p, s)| s.shape.compute_aabb(p)).collect();
         for (i, (pose, s)) in placed.iter().enumerate() {
@@ -205,7 +212,13 @@ fn shapes_intersect(a: &(Pose, &RobotShape), b: &(Pose, &RobotShape)) -> bool {
 }
 
 /// Whether two shapes overlap by more than `tolerance`.
-fn penetrates(p1: &Pose, s1: &dyn parry3d::shape::Shape, p2: &Pose, s2: &dyn parry3d::shape::Shape, tolerance: f32) -> bool {
+fn penetrates(
+    p1: &Pose,
+    s1: &dyn parry3d::shape::Shape,
+    p2: &Pose,
+    s2: &dyn parry3d::shape::Shape,
+    tolerance: f32,
+) -> bool {
     match query::intersection_test(p1, s1, p2, s2) {
         Ok(r) if r.intersecting && tolerance <= 0.0 => true,
         Ok(r) if r.intersecting => match query::contact(p1, s1, p2, s2, 0.0) {

@@ -146,7 +146,13 @@ impl World {
     /// Plans from the current configuration to `target`. Without `ignore_collisions` a
     /// collision-free plan is tried first and, as RLBench does, a plan ignoring task objects
     /// next; the table and the robot itself are never ignored.
-    pub fn plan_to(&self, target: &DPose3, motion: crate::execute::Motion, ignore_collisions: bool, seed: u64) -> Result<Plan, PlanFailure> {
+    pub fn plan_to(
+        &self,
+        target: &DPose3,
+        motion: crate::execute::Motion,
+        ignore_collisions: bool,
+        seed: u64,
+    ) -> Result<Plan, PlanFailure> {
         if !self.config.workspace.contains(target.translation) {
             return Err(PlanFailure::OutsideWorkspace);
         }
@@ -165,7 +171,13 @@ impl World {
                 Motion::Linear => self.plan_linear(&checker, &start, target),
             };
             match result {
-                Ok(path) => return Ok(Plan { path, ik_solutions: goals.len(), ignored_collisions: ignore && !ignore_collisions }),
+                Ok(path) => {
+                    return Ok(Plan {
+                        path,
+                        ik_solutions: goals.len(),
+                        ignored_collisions: ignore && !ignore_collisions,
+                    })
+                }
                 Err(e) => last = if ignore { format!("{e} (ignoring task objects)") } else { e },
             }
         }
@@ -173,12 +185,24 @@ impl World {
     }
 
     /// Plans in joint space from `start` to any of `goals` with the world's planner settings.
-    pub fn plan_joint(&self, start: &[f64], goals: &[Vec<f64>], ignore_collisions: bool, seed: u64) -> Result<Vec<Vec<f64>>, String> {
+    pub fn plan_joint(
+        &self,
+        start: &[f64],
+        goals: &[Vec<f64>],
+        ignore_collisions: bool,
+        seed: u64,
+    ) -> Result<Vec<Vec<f64>>, String> {
         let checker = self.checker(ignore_collisions);
         self.plan_joint_space(&checker, start, goals, &mut ChaCha8Rng::seed_from_u64(seed))
     }
 
-    fn plan_joint_space(&self, checker: &Checker, start: &[f64], goals: &[Vec<f64>], rng: &mut ChaCha8Rng) -> Result<Vec<Vec<f64>>, String> {
+    fn plan_joint_space(
+        &self,
+        checker: &Checker,
+        start: &[f64],
+        goals: &[Vec<f64>],
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Vec<Vec<f64>>, String> {
         let lower = self.robot.arm.chain.lower(&self.robot.model);
         let upper = self.robot.arm.chain.upper(&self.robot.model);
         let planning = planning_checker(checker, start);
@@ -186,9 +210,15 @@ impl World {
         let valid = |q: &[f64]| checker.valid(q);
         let problem = Problem { lower: &lower, upper: &upper, valid: &valid };
         planner::plan(&problem, start, goals, &self.config.planner, rng).map_err(|e: PlanError| match e {
-            PlanError::StartInvalid => format!("the start configuration collides: {}", checker.collision(start).unwrap_or_default()),
+            PlanError::StartInvalid => {
+                format!("the start configuration collides: {}", checker.collision(start).unwrap_or_default())
+            }
             PlanError::NoValidGoal => {
-                format!("all {} IK solutions collide (first: {})", goals.len(), checker.collision(&goals[0]).unwrap_or_default())
+                format!(
+                    "all {} IK solutions collide (first: {})",
+                    goals.len(),
+                    checker.collision(&goals[0]).unwrap_or_default()
+                )
             }
             other => other.to_string(),
         })
@@ -204,9 +234,17 @@ impl World {
         let mut path = vec![start.to_vec()];
         for k in 1..=n {
             let t = k as f64 / n as f64;
-            let pose = DPose3::from_parts(from.translation.lerp(target.translation, t), from.rotation.slerp(target.rotation, t));
+            let pose = DPose3::from_parts(
+                from.translation.lerp(target.translation, t),
+                from.rotation.slerp(target.rotation, t),
+            );
             let prev = path.last().unwrap().clone();
-            let q = self.robot.ik(&pose, &prev).into_iter().next().ok_or_else(|| format!("no IK solution {:.0}% along the straight line", t * 100.0))?;
+            let q = self
+                .robot
+                .ik(&pose, &prev)
+                .into_iter()
+                .next()
+                .ok_or_else(|| format!("no IK solution {:.0}% along the straight line", t * 100.0))?;
             if q.iter().zip(&prev).any(|(a, b)| (a - b).abs() > LINEAR_MAX_JUMP) {
                 return Err(format!("the straight line passes a singularity {:.0}% along", t * 100.0));
             }
@@ -225,7 +263,11 @@ impl World {
 
     /// Runs one keyframe: plan, move (calling `monitor` after every physics step; `Stop` ends
     /// the keyframe at once), then actuate the gripper.
-    pub fn execute_keyframe(&mut self, kf: &Keyframe, monitor: &mut dyn FnMut(&World) -> StepControl) -> KeyframeReport {
+    pub fn execute_keyframe(
+        &mut self,
+        kf: &Keyframe,
+        monitor: &mut dyn FnMut(&World) -> StepControl,
+    ) -> KeyframeReport {
         let seed = mix(self.seed(), self.keyframes_run);
         self.keyframes_run += 1;
         let mut report = KeyframeReport {
@@ -247,7 +289,10 @@ impl World {
             Ok(p) => p,
             Err(f) => {
                 (report.outcome, report.detail) = match f {
-                    PlanFailure::OutsideWorkspace => (Outcome::OutsideWorkspace, format!("target {:?} is outside the workspace", kf.pose.translation.to_array())),
+                    PlanFailure::OutsideWorkspace => (
+                        Outcome::OutsideWorkspace,
+                        format!("target {:?} is outside the workspace", kf.pose.translation.to_array()),
+                    ),
                     PlanFailure::NoIk => (Outcome::NoIkSolution, "no IK solution inside the joint limits".into()),
                     PlanFailure::Planner(why) => (Outcome::PlannerFailure, why),
                 };
@@ -258,7 +303,8 @@ impl World {
         report.ignored_collisions = plan.ignored_collisions;
         report.waypoints = plan.path.len();
 
-        let vmax: Vec<f64> = self.robot.arm_velocity_limits().iter().map(|v| v.min(10.0) * self.config.speed_scale).collect();
+        let vmax: Vec<f64> =
+            self.robot.arm_velocity_limits().iter().map(|v| v.min(10.0) * self.config.speed_scale).collect();
         let traj = Trajectory::new(plan.path, &vmax, self.config.accel);
         report.motion_seconds = traj.duration();
         let n = (traj.duration() / self.config.dt).ceil() as usize;

@@ -1,18 +1,31 @@
 //! Shape descriptions shared by robot links, props and free objects, and their parry shapes.
 
 use crate::math::{to_pose, DPose3, DQuat, DVec3};
-use rapier3d::prelude::SharedShape;
 use rapier3d::math::{Pose, Vec3};
+use rapier3d::prelude::SharedShape;
 
 /// A geometric primitive or mesh in its own frame. Cylinders and capsules run along z, as in URDF.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Geometry {
-    Box { half_extents: DVec3 },
-    Cylinder { radius: f64, half_length: f64 },
-    Capsule { radius: f64, half_length: f64 },
-    Sphere { radius: f64 },
+    Box {
+        half_extents: DVec3,
+    },
+    Cylinder {
+        radius: f64,
+        half_length: f64,
+    },
+    Capsule {
+        radius: f64,
+        half_length: f64,
+    },
+    Sphere {
+        radius: f64,
+    },
     /// Triangles already scaled into metres.
-    Mesh { vertices: Vec<[f32; 3]>, triangles: Vec<[u32; 3]> },
+    Mesh {
+        vertices: Vec<[f32; 3]>,
+        triangles: Vec<[u32; 3]>,
+    },
 }
 
 impl Geometry {
@@ -51,10 +64,7 @@ impl Geometry {
                 PI * radius * radius * 2.0 * half_length + 4.0 / 3.0 * PI * radius.powi(3)
             }
             Geometry::Sphere { radius } => 4.0 / 3.0 * PI * radius.powi(3),
-            Geometry::Mesh { .. } => self
-                .to_shape()
-                .map(|(s, _)| s.mass_properties(1.0).mass() as f64)
-                .unwrap_or(0.0),
+            Geometry::Mesh { .. } => self.to_shape().map(|(s, _)| s.mass_properties(1.0).mass() as f64).unwrap_or(0.0),
         }
     }
 }

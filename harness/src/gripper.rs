@@ -41,7 +41,11 @@ pub struct GripperReport {
 impl World {
     /// Opens fully if `fraction` > 0.95 and the gripper is not open; closes towards `fraction`
     /// if it is lower and the gripper is open; otherwise does nothing. `on_step` sees every step.
-    pub fn actuate_gripper(&mut self, fraction: f64, on_step: &mut dyn FnMut(&World)) -> Result<GripperReport, Instability> {
+    pub fn actuate_gripper(
+        &mut self,
+        fraction: f64,
+        on_step: &mut dyn FnMut(&World),
+    ) -> Result<GripperReport, Instability> {
         let open_now = self.gripper_open_fraction() >= 0.95;
         if fraction > 0.95 && !open_now {
             self.open_gripper(on_step)
@@ -77,7 +81,11 @@ impl World {
         Ok(GripperReport { steps, closed: None, attached: Vec::new(), released })
     }
 
-    pub fn close_gripper(&mut self, fraction: f64, on_step: &mut dyn FnMut(&World)) -> Result<GripperReport, Instability> {
+    pub fn close_gripper(
+        &mut self,
+        fraction: f64,
+        on_step: &mut dyn FnMut(&World),
+    ) -> Result<GripperReport, Instability> {
         let target = self.robot.gripper_value(fraction);
         let dir = (target - self.gripper_value()).signum();
         let mut steps = 0;
@@ -114,13 +122,17 @@ impl World {
             let aabb = finger.compute_aabb().loosened(TOUCH * 2.0);
             for (_, other) in self.physics.colliders.iter() {
                 let Some(parent) = other.parent() else { continue };
-                if held.contains(&parent) || matches!(BodyTag::decode(self.physics.bodies[parent].user_data), Some(BodyTag::RobotLink(_))) {
+                if held.contains(&parent)
+                    || matches!(BodyTag::decode(self.physics.bodies[parent].user_data), Some(BodyTag::RobotLink(_)))
+                {
                     continue;
                 }
                 if !aabb.intersects(&other.compute_aabb()) {
                     continue;
                 }
-                if let Ok(Some(c)) = query::contact(finger.position(), finger.shape(), other.position(), other.shape(), TOUCH * 2.0) {
+                if let Ok(Some(c)) =
+                    query::contact(finger.position(), finger.shape(), other.position(), other.shape(), TOUCH * 2.0)
+                {
                     nearest = nearest.min(c.dist);
                     deepest = deepest.max(-c.dist);
                 }
@@ -141,7 +153,9 @@ impl World {
             let best = link
                 .collisions
                 .iter()
-                .filter_map(|c| c.geometry.to_shape().map(|(s, off)| (s, to_pose(&(tcp.inverse() * poses[l] * c.origin)) * off)))
+                .filter_map(|c| {
+                    c.geometry.to_shape().map(|(s, off)| (s, to_pose(&(tcp.inverse() * poses[l] * c.origin)) * off))
+                })
                 .min_by(|a, b| a.1.translation.length().total_cmp(&b.1.translation.length()));
             if let Some((shape, pose)) = best {
                 pads.push(shape.compute_aabb(&pose));
@@ -170,7 +184,8 @@ impl World {
             }
             let inside = o.colliders.iter().any(|&c| {
                 let col = &self.physics.colliders[c];
-                query::intersection_test(&region_pose, &region_shape, col.position(), col.shape()).is_ok_and(|r| r.intersecting)
+                query::intersection_test(&region_pose, &region_shape, col.position(), col.shape())
+                    .is_ok_and(|r| r.intersecting)
             });
             if inside {
                 attached.push(id);
@@ -200,4 +215,3 @@ impl World {
         held.iter().map(|h| h.object).collect()
     }
 }
-

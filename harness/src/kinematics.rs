@@ -58,7 +58,10 @@ impl Chain {
     }
 
     pub fn within_limits(&self, model: &RobotModel, q: &[f64]) -> bool {
-        self.active.iter().zip(q).all(|(&j, &v)| v >= model.joints[j].lower - 1e-12 && v <= model.joints[j].upper + 1e-12)
+        self.active
+            .iter()
+            .zip(q)
+            .all(|(&j, &v)| v >= model.joints[j].lower - 1e-12 && v <= model.joints[j].upper + 1e-12)
     }
 }
 
@@ -83,7 +86,14 @@ fn pose_residual(pose: &DPose3, target: &DPose3) -> [f64; 6] {
 
 /// Damped least-squares IK from one seed. Returns a configuration within the joint limits
 /// whose tip pose is within `tol` (m and rad) of `target`, or `None`.
-pub fn numeric_ik(model: &RobotModel, chain: &Chain, target: &DPose3, seed: &[f64], tol: f64, max_iters: usize) -> Option<Vec<f64>> {
+pub fn numeric_ik(
+    model: &RobotModel,
+    chain: &Chain,
+    target: &DPose3,
+    seed: &[f64],
+    tol: f64,
+    max_iters: usize,
+) -> Option<Vec<f64>> {
     let n = chain.dof();
     let lower = chain.lower(model);
     let upper = chain.upper(model);

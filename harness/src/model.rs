@@ -116,9 +116,7 @@ impl RobotModel {
 
     /// Joints with a value of their own: movable and not mimicking another, in tree order.
     pub fn actuated_joints(&self) -> Vec<usize> {
-        (0..self.joints.len())
-            .filter(|&i| self.joints[i].kind.is_movable() && self.joints[i].mimic.is_none())
-            .collect()
+        (0..self.joints.len()).filter(|&i| self.joints[i].kind.is_movable() && self.joints[i].mimic.is_none()).collect()
     }
 
     /// One value per joint from values of the actuated joints (in `actuated_joints` order);
@@ -187,7 +185,13 @@ impl RobotModel {
 
     /// Grafts `other` onto `parent_link` through a fixed joint at `origin`.
     /// Names must stay unique across both trees.
-    pub fn attach(&mut self, parent_link: usize, other: &RobotModel, origin: DPose3, joint_name: &str) -> Result<(), String> {
+    pub fn attach(
+        &mut self,
+        parent_link: usize,
+        other: &RobotModel,
+        origin: DPose3,
+        joint_name: &str,
+    ) -> Result<(), String> {
         for l in &other.links {
             if self.link_index(&l.name).is_some() {
                 return Err(format!("link \"{}\" exists in both models", l.name));

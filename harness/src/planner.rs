@@ -120,7 +120,8 @@ enum Extend {
 fn extend(t: &mut Tree, p: &Problem, q: &[f64], cfg: &PlannerConfig) -> Extend {
     let near = t.nearest(q);
     let d = dist(&t.nodes[near], q);
-    let (target, reached) = if d <= cfg.extend_step { (q.to_vec(), true) } else { (lerp(&t.nodes[near], q, cfg.extend_step / d), false) };
+    let (target, reached) =
+        if d <= cfg.extend_step { (q.to_vec(), true) } else { (lerp(&t.nodes[near], q, cfg.extend_step / d), false) };
     if !edge_valid(p, &t.nodes[near], &target, cfg.edge_resolution) {
         return Extend::Trapped;
     }
@@ -133,7 +134,13 @@ fn extend(t: &mut Tree, p: &Problem, q: &[f64], cfg: &PlannerConfig) -> Extend {
 }
 
 /// A valid path from `start` to one of `goals` (tried closest first for a direct edge).
-pub fn plan(p: &Problem, start: &[f64], goals: &[Vec<f64>], cfg: &PlannerConfig, rng: &mut ChaCha8Rng) -> Result<Vec<Vec<f64>>, PlanError> {
+pub fn plan(
+    p: &Problem,
+    start: &[f64],
+    goals: &[Vec<f64>],
+    cfg: &PlannerConfig,
+    rng: &mut ChaCha8Rng,
+) -> Result<Vec<Vec<f64>>, PlanError> {
     if !(p.valid)(start) {
         return Err(PlanError::StartInvalid);
     }

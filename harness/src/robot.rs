@@ -6,8 +6,8 @@ use crate::error::LoadError;
 use crate::kinematics::Chain;
 use crate::math::{DPose3, DQuat, DVec3};
 use crate::model::RobotModel;
-use crate::urdf::{load_urdf, LoadOptions};
 use crate::ur5_ik::ArmIk;
+use crate::urdf::{load_urdf, LoadOptions};
 use std::path::{Path, PathBuf};
 
 /// The `scenes/` folder: `KT_SCENES` if set, else the one in this source tree.
@@ -69,7 +69,13 @@ impl Robot {
 
     /// Mounts `gripper` (its root at the flange), finds its driving joint and tool centre, and
     /// prepares IK and collision checking.
-    pub fn assemble(mut arm: RobotModel, gripper: &RobotModel, flange: &str, tcp: &str, base_pose: DPose3) -> Result<Self, LoadError> {
+    pub fn assemble(
+        mut arm: RobotModel,
+        gripper: &RobotModel,
+        flange: &str,
+        tcp: &str,
+        base_pose: DPose3,
+    ) -> Result<Self, LoadError> {
         let source = arm.source.clone();
         let err = |what: String| LoadError::new(&source, "robot", what);
         let flange_link = arm.link_index(flange).ok_or_else(|| err(format!("no flange link \"{flange}\"")))?;
@@ -77,7 +83,9 @@ impl Robot {
         arm.attach(flange_link, gripper, DPose3::IDENTITY, "gripper_mount_joint").map_err(err)?;
         let model = arm;
         let gripper_links: Vec<usize> = (first_gripper_link..model.links.len()).collect();
-        let tcp_link = model.link_index(tcp).ok_or_else(|| LoadError::new(&gripper.source, "robot", format!("no tool-centre link \"{tcp}\"")))?;
+        let tcp_link = model
+            .link_index(tcp)
+            .ok_or_else(|| LoadError::new(&gripper.source, "robot", format!("no tool-centre link \"{tcp}\"")))?;
         let gripper_joint = model
             .actuated_joints()
             .into_iter()
@@ -92,9 +100,9 @@ impl Robot {
             .collect();
         let (open_value, closed_value) = (model.joints[gripper_joint].lower, model.joints[gripper_joint].upper);
         let chain = Chain::new(&model, model.root, flange_link).map_err(err)?;
-        let flange_to_tcp = model.path_joints(flange_link, tcp_link).map(|path| {
-            path.iter().fold(DPose3::IDENTITY, |p, &j| p * model.joints[j].transform(0.0))
-        });
+        let flange_to_tcp = model
+            .path_joints(flange_link, tcp_link)
+            .map(|path| path.iter().fold(DPose3::IDENTITY, |p, &j| p * model.joints[j].transform(0.0)));
         let flange_to_tcp = flange_to_tcp.ok_or_else(|| err(format!("\"{tcp}\" is not below the flange")))?;
         let arm_ik = ArmIk::new(&model, chain);
 
@@ -110,11 +118,25 @@ impl Robot {
             closed_value,
             gripper_links,
             finger_links,
-            collision: RobotCollisionModel { shapes: Vec::new(), self_pairs: Vec::new(), tolerance: 0.0, relaxed: Vec::new(), exempt: Vec::new() },
+            collision: RobotCollisionModel {
+                shapes: Vec::new(),
+                self_pairs: Vec::new(),
+                tolerance: 0.0,
+                relaxed: Vec::new(),
+                exempt: Vec::new(),
+            },
             home: Vec::new(),
         };
-        let nominal = [0.0, -std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, 0.0];
-        let nominal: Vec<f64> = nominal.iter().copied().chain(std::iter::repeat(0.0)).take(robot.arm.chain.dof()).collect();
+        let nominal = [
+            0.0,
+            -std::f64::consts::FRAC_PI_2,
+            std::f64::consts::FRAC_PI_2,
+            -std::f64::consts::FRAC_PI_2,
+            -std::f64::consts::FRAC_PI_2,
+            0.0,
+        ];
+        let nominal: Vec<f64> =
+            nominal.iter().copied().chain(std::iter::repeat(0.0)).take(robot.arm.chain.dof()).collect();
         let home_tcp = DPose3::from_parts(DVec3::new(0.1, 0.0, 1.3), top_down(0.0));
         robot.home = robot.ik(&home_tcp, &nominal).into_iter().next().unwrap_or(nominal);
         let mut refs = Vec::new();

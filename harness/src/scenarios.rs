@@ -19,7 +19,8 @@ pub fn pick_scene(seed: u64) -> Result<(World, ObjectId), LoadError> {
     let y = rng.random_range(-0.2..0.2);
     let yaw = rng.random_range(-std::f64::consts::FRAC_PI_4..std::f64::consts::FRAC_PI_4);
     let pose = DPose3::from_parts(DVec3::new(x, y, TABLE_TOP + BLOCK_HALF), DQuat::from_rotation_z(yaw));
-    let block = world.add_object(ObjectSpec::cuboid("block", DVec3::splat(BLOCK_HALF), pose, 0.05, [0.85, 0.1, 0.1, 1.0]));
+    let block =
+        world.add_object(ObjectSpec::cuboid("block", DVec3::splat(BLOCK_HALF), pose, 0.05, [0.85, 0.1, 0.1, 1.0]));
     world.settle(10).map_err(|e| LoadError::new(std::path::Path::new("pick_scene"), "", e.0))?;
     Ok((world, block))
 }

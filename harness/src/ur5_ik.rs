@@ -107,7 +107,8 @@ impl AnalyticArm {
     /// offset is tried as identity and as the half turn about z that ur_description uses, the
     /// tool offset is read off at q = 0, and the match is confirmed at random configurations.
     pub fn detect(model: &RobotModel, chain: &Chain, dh: DhParams) -> Option<Self> {
-        if chain.dof() != 6 || chain.active.iter().any(|&j| model.joints[j].kind == crate::model::JointKind::Prismatic) {
+        if chain.dof() != 6 || chain.active.iter().any(|&j| model.joints[j].kind == crate::model::JointKind::Prismatic)
+        {
             return None;
         }
         let zero = [0.0; 6];
@@ -142,7 +143,9 @@ impl AnalyticArm {
 pub enum IkMethod {
     Analytic(AnalyticArm),
     /// Damped least squares from the reference and from seeded random restarts.
-    Numeric { restarts: usize },
+    Numeric {
+        restarts: usize,
+    },
 }
 
 /// Inverse kinematics of one chain: every distinct solution inside the joint limits.

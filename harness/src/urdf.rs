@@ -32,33 +32,38 @@ impl LoadOptions {
 const DEFAULT_RGBA: [f32; 4] = [0.7, 0.7, 0.7, 1.0];
 
 pub fn load_urdf(path: &Path, options: &LoadOptions) -> Result<RobotModel, LoadError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| LoadError::new(path, "", format!("cannot read the file: {e}")))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| LoadError::new(path, "", format!("cannot read the file: {e}")))?;
     load_urdf_str(&text, path, options)
 }
 
 /// Parses URDF text; `path` names the file in errors and anchors relative mesh paths.
 pub fn load_urdf_str(text: &str, path: &Path, options: &LoadOptions) -> Result<RobotModel, LoadError> {
     validate_xml(text, path)?;
-    let robot = urdf_rs::read_from_string(text)
-        .map_err(|e| LoadError::new(path, "robot", format!("invalid URDF: {e}")))?;
+    let robot =
+        urdf_rs::read_from_string(text).map_err(|e| LoadError::new(path, "robot", format!("invalid URDF: {e}")))?;
     build_model(&robot, path, options)
 }
 
 fn validate_xml(text: &str, path: &Path) -> Result<(), LoadError> {
-    let doc = roxmltree::Document::parse(text)
-        .map_err(|e| LoadError::new(path, "", format!("malformed XML: {e}")))?;
+    let doc = roxmltree::Document::parse(text).map_err(|e| LoadError::new(path, "", format!("malformed XML: {e}")))?;
     let root = doc.root_element();
     let at = |n: roxmltree::Node| {
         let pos = doc.text_pos_at(n.range().start);
         format!("line {}", pos.row)
     };
     if root.tag_name().name() != "robot" {
-        return Err(LoadError::new(path, at(root), format!("the root element is <{}>, expected <robot>", root.tag_name().name())));
+        return Err(LoadError::new(
+            path,
+            at(root),
+            format!("the root element is <{}>, expected <robot>", root.tag_name().name()),
+        ));
     }
     let mut links = HashMap::new();
     for link in root.children().filter(|n| n.has_tag_name("link")) {
-        let name = link.attribute("name").ok_or_else(|| LoadError::new(path, format!("<link> at {}", at(link)), "has no name"))?;
+        let name = link
+            .attribute("name")
+            .ok_or_else(|| LoadError::new(path, format!("<link> at {}", at(link)), "has no name"))?;
         if links.insert(name, link).is_some() {
             return Err(LoadError::new(path, format!("link \"{name}\" at {}", at(link)), "is defined twice"));
         }
@@ -77,7 +82,9 @@ fn validate_xml(text: &str, path: &Path) -> Result<(), LoadError> {
     }
     let mut joint_names = HashMap::new();
     for joint in root.children().filter(|n| n.has_tag_name("joint")) {
-        let name = joint.attribute("name").ok_or_else(|| LoadError::new(path, format!("<joint> at {}", at(joint)), "has no name"))?;
+        let name = joint
+            .attribute("name")
+            .ok_or_else(|| LoadError::new(path, format!("<joint> at {}", at(joint)), "has no name"))?;
         let element = format!("joint \"{name}\" at {}", at(joint));
         if joint_names.insert(name, ()).is_some() {
             return Err(LoadError::new(path, element, "is defined twice"));
@@ -85,10 +92,18 @@ fn validate_xml(text: &str, path: &Path) -> Result<(), LoadError> {
         match joint.attribute("type") {
             Some("fixed" | "revolute" | "continuous" | "prismatic") => {}
             Some(t @ ("floating" | "planar" | "spherical")) => {
-                return Err(LoadError::new(path, element, format!("joint type \"{t}\" is not supported (supported: fixed, revolute, continuous, prismatic)")))
+                return Err(LoadError::new(
+                    path,
+                    element,
+                    format!("joint type \"{t}\" is not supported (supported: fixed, revolute, continuous, prismatic)"),
+                ))
             }
             Some(t) => {
-                return Err(LoadError::new(path, element, format!("unknown joint type \"{t}\" (supported: fixed, revolute, continuous, prismatic)")))
+                return Err(LoadError::new(
+                    path,
+                    element,
+                    format!("unknown joint type \"{t}\" (supported: fixed, revolute, continuous, prismatic)"),
+                ))
             }
             None => return Err(LoadError::new(path, element, "has no type")),
         }
@@ -117,11 +132,8 @@ fn pose_of(p: &urdf_rs::Pose) -> DPose3 {
 
 fn build_model(robot: &urdf_rs::Robot, path: &Path, options: &LoadOptions) -> Result<RobotModel, LoadError> {
     let index: HashMap<&str, usize> = robot.links.iter().enumerate().map(|(i, l)| (l.name.as_str(), i)).collect();
-    let materials: HashMap<&str, [f32; 4]> = robot
-        .materials
-        .iter()
-        .filter_map(|m| m.color.as_ref().map(|c| (m.name.as_str(), rgba(&c.rgba.0))))
-        .collect();
+    let materials: HashMap<&str, [f32; 4]> =
+        robot.materials.iter().filter_map(|m| m.color.as_ref().map(|c| (m.name.as_str(), rgba(&c.rgba.0)))).collect();
 
     let mut parent_of: Vec<Option<usize>> = vec![None; robot.links.len()];
     for (j, joint) in robot.joints.iter().enumerate() {
@@ -141,7 +153,11 @@ fn build_model(robot: &urdf_rs::Robot, path: &Path, options: &LoadOptions) -> Re
         [] => return Err(LoadError::new(path, "robot", "no root link: the joints form a cycle")),
         many => {
             let names: Vec<&str> = many.iter().map(|&l| robot.links[l].name.as_str()).collect();
-            return Err(LoadError::new(path, "robot", format!("more than one root link ({}): every link but one must be a joint's child", names.join(", "))));
+            return Err(LoadError::new(
+                path,
+                "robot",
+                format!("more than one root link ({}): every link but one must be a joint's child", names.join(", ")),
+            ));
         }
     };
 
@@ -160,7 +176,8 @@ fn build_model(robot: &urdf_rs::Robot, path: &Path, options: &LoadOptions) -> Re
         return Err(LoadError::new(path, "robot", "some links are not connected to the root (a cycle)"));
     }
     let new_index: HashMap<usize, usize> = order.iter().enumerate().map(|(new, &old)| (old, new)).collect();
-    let joint_by_name: HashMap<&str, usize> = robot.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), new_index[&i])).collect();
+    let joint_by_name: HashMap<&str, usize> =
+        robot.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), new_index[&i])).collect();
 
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let mut links = Vec::with_capacity(robot.links.len());
@@ -211,7 +228,11 @@ fn build_model(robot: &urdf_rs::Robot, path: &Path, options: &LoadOptions) -> Re
         if kind.is_movable() && lower > upper {
             return Err(LoadError::new(path, element, format!("lower limit {lower} is above upper limit {upper}")));
         }
-        let velocity = if joint.limit.velocity > 0.0 && joint.limit.velocity.is_finite() { joint.limit.velocity } else { f64::INFINITY };
+        let velocity = if joint.limit.velocity > 0.0 && joint.limit.velocity.is_finite() {
+            joint.limit.velocity
+        } else {
+            f64::INFINITY
+        };
         let mimic = match &joint.mimic {
             None => None,
             Some(m) => {
@@ -240,7 +261,11 @@ fn build_model(robot: &urdf_rs::Robot, path: &Path, options: &LoadOptions) -> Re
     for (j, joint) in joints.iter().enumerate() {
         if let Some(m) = joint.mimic {
             if joints[m.joint].mimic.is_some() || m.joint == j {
-                return Err(LoadError::new(path, format!("joint \"{}\"", joint.name), format!("mimics \"{}\", which is itself a mimic", joints[m.joint].name)));
+                return Err(LoadError::new(
+                    path,
+                    format!("joint \"{}\"", joint.name),
+                    format!("mimics \"{}\", which is itself a mimic", joints[m.joint].name),
+                ));
             }
         }
     }
@@ -251,7 +276,13 @@ fn rgba(c: &[f64; 4]) -> [f32; 4] {
     [c[0] as f32, c[1] as f32, c[2] as f32, c[3] as f32]
 }
 
-fn convert_geometry(g: &urdf_rs::Geometry, path: &Path, base_dir: &Path, options: &LoadOptions, element: &str) -> Result<Geometry, LoadError> {
+fn convert_geometry(
+    g: &urdf_rs::Geometry,
+    path: &Path,
+    base_dir: &Path,
+    options: &LoadOptions,
+    element: &str,
+) -> Result<Geometry, LoadError> {
     let positive = |what: &str, v: f64| {
         if v > 0.0 && v.is_finite() {
             Ok(v)
@@ -267,12 +298,14 @@ fn convert_geometry(g: &urdf_rs::Geometry, path: &Path, base_dir: &Path, options
             }
             Geometry::Box { half_extents: DVec3::from_array(s) * 0.5 }
         }
-        urdf_rs::Geometry::Cylinder { radius, length } => {
-            Geometry::Cylinder { radius: positive("cylinder radius", *radius)?, half_length: positive("cylinder length", *length)? * 0.5 }
-        }
-        urdf_rs::Geometry::Capsule { radius, length } => {
-            Geometry::Capsule { radius: positive("capsule radius", *radius)?, half_length: positive("capsule length", *length)? * 0.5 }
-        }
+        urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
+            radius: positive("cylinder radius", *radius)?,
+            half_length: positive("cylinder length", *length)? * 0.5,
+        },
+        urdf_rs::Geometry::Capsule { radius, length } => Geometry::Capsule {
+            radius: positive("capsule radius", *radius)?,
+            half_length: positive("capsule length", *length)? * 0.5,
+        },
         urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere { radius: positive("sphere radius", *radius)? },
         urdf_rs::Geometry::Mesh { filename, scale } => {
             let file = resolve_uri(filename, path, base_dir, options, element)?;
@@ -285,7 +318,13 @@ fn convert_geometry(g: &urdf_rs::Geometry, path: &Path, base_dir: &Path, options
 /// Finds the file a mesh URI names: `package://NAME/rest` in a folder NAME under one of the
 /// search directories (or a search directory that is itself named NAME), `file://` as an
 /// absolute path, anything else relative to the URDF's folder.
-pub fn resolve_uri(uri: &str, path: &Path, base_dir: &Path, options: &LoadOptions, element: &str) -> Result<PathBuf, LoadError> {
+pub fn resolve_uri(
+    uri: &str,
+    path: &Path,
+    base_dir: &Path,
+    options: &LoadOptions,
+    element: &str,
+) -> Result<PathBuf, LoadError> {
     if let Some(rest) = uri.strip_prefix("package://") {
         let (package, relative) = rest.split_once('/').unwrap_or((rest, ""));
         let mut tried = Vec::new();
@@ -323,7 +362,11 @@ pub fn resolve_uri(uri: &str, path: &Path, base_dir: &Path, options: &LoadOption
 fn load_mesh(file: &Path, scale: [f64; 3], path: &Path, element: &str) -> Result<Geometry, LoadError> {
     let ext = file.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if !matches!(ext.as_str(), "stl" | "obj" | "dae") {
-        return Err(LoadError::new(path, element, format!("mesh {} has an unsupported format (supported: .stl, .obj, .dae)", file.display())));
+        return Err(LoadError::new(
+            path,
+            element,
+            format!("mesh {} has an unsupported format (supported: .stl, .obj, .dae)", file.display()),
+        ));
     }
     let scene = mesh_loader::Loader::default()
         .load(file)

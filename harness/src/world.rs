@@ -192,9 +192,16 @@ impl World {
                 .translation(Vec3::new(0.2, 0.0, TABLE_TOP as f32 - table_half.z))
                 .user_data(BodyTag::Table.encode()),
         );
-        let top = physics.insert_collider(ColliderBuilder::cuboid(table_half.x, table_half.y, table_half.z).friction(0.8), Some(table));
+        let top = physics.insert_collider(
+            ColliderBuilder::cuboid(table_half.x, table_half.y, table_half.z).friction(0.8),
+            Some(table),
+        );
         let floor = physics.insert_collider(
-            ColliderBuilder::cuboid(5.0, 5.0, 0.05).translation(Vec3::new(-0.2, 0.0, -0.05 - (TABLE_TOP as f32 - table_half.z))),
+            ColliderBuilder::cuboid(5.0, 5.0, 0.05).translation(Vec3::new(
+                -0.2,
+                0.0,
+                -0.05 - (TABLE_TOP as f32 - table_half.z),
+            )),
             Some(table),
         );
 
@@ -207,11 +214,16 @@ impl World {
                 continue;
             }
             let body = physics.insert_body(
-                RigidBodyBuilder::kinematic_position_based().pose(to_pose(&poses[l])).user_data(BodyTag::RobotLink(l).encode()),
+                RigidBodyBuilder::kinematic_position_based()
+                    .pose(to_pose(&poses[l]))
+                    .user_data(BodyTag::RobotLink(l).encode()),
             );
             for c in &link.collisions {
                 if let Some((shape, offset)) = c.geometry.to_shape() {
-                    physics.insert_collider(ColliderBuilder::new(shape).position(to_pose(&c.origin) * offset).friction(1.0), Some(body));
+                    physics.insert_collider(
+                        ColliderBuilder::new(shape).position(to_pose(&c.origin) * offset).friction(1.0),
+                        Some(body),
+                    );
                 }
             }
             link_bodies[l] = Some(body);
@@ -416,7 +428,13 @@ impl World {
             for &c in &o.colliders {
                 let col = &self.physics.colliders[c];
                 let local: Pose = to_pose(&h.tcp_to_object) * *col.position_wrt_parent().unwrap_or(&Pose::IDENTITY);
-                model = model.with_held(self.robot.tcp_link, local, col.shared_shape().clone(), &self.robot.gripper_links, &o.name);
+                model = model.with_held(
+                    self.robot.tcp_link,
+                    local,
+                    col.shared_shape().clone(),
+                    &self.robot.gripper_links,
+                    &o.name,
+                );
             }
         }
         model

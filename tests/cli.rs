@@ -1,0 +1,81 @@
+//! The `kt` command line, run as a user would.
+
+use std::process::Command;
+
+fn kt(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_kt")).args(args).output().expect("kt runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn last_json(stdout: &str) -> serde_json::Value {
+    serde_json::from_str(stdout.lines().last().expect("output")).expect("last line is JSON")
+}
+
+#[test]
+fn robot_prints_the_chain_and_the_flange_pose() {
+    let (code, out, err) = kt(&["robot", "--fk", "0,-1.5707963267948966,0,-1.5707963267948966,0,0", "--link", "tool0"]);
+    assert_eq!(code, 0, "{err}");
+    for name in [
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "wrist_1_joint",
+        "wrist_2_joint",
+        "wrist_3_joint",
+        "robotiq_85_left_finger_joint",
+    ] {
+        assert!(out.contains(name), "{name} missing from:\n{out}");
+    }
+    assert!(out.contains("mimic: robotiq_85_right_finger_joint"));
+    // Arm pointing straight up and wrist 1 turned so wrist 2's axis is vertical too: the
+    // flange sits above the base at the summed lengths, offset sideways by the link offsets.
+    let v = last_json(&out);
+    let p: Vec<f64> = v["position"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let expected = [0.0, 0.13585 - 0.1197 + 0.093 + 0.0823, 0.089159 + 0.425 + 0.39225 + 0.09465];
+    for (a, b) in p.iter().zip(expected) {
+        assert!((a - b).abs() < 1e-9, "flange at {p:?}, expected {expected:?}");
+    }
+    let q: Vec<f64> = v["quaternion_xyzw"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert!((q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn robot_defaults_to_the_tcp() {
+    let (code, out, _) = kt(&["robot", "--fk", "0"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("tool frame: tcp"));
+    let (_, flange, _) = kt(&["robot", "--fk", "0", "--link", "tool0"]);
+    let (a, b) = (last_json(&out), last_json(&flange));
+    let dist: f64 = (0..3)
+        .map(|i| (a["position"][i].as_f64().unwrap() - b["position"][i].as_f64().unwrap()).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!((dist - 0.14).abs() < 1e-9, "tcp is {dist} m from the flange");
+}
+
+#[test]
+fn robot_reports_bad_input() {
+    let (code, _, err) = kt(&["robot", "--urdf", "/nonexistent/arm.urdf"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("/nonexistent/arm.urdf"), "{err}");
+    let (code, _, err) = kt(&["robot", "--fk", "0,0,0,0,0,0,0,0,0"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("9 values but the chain has 7"), "{err}");
+    let (code, _, err) = kt(&["robot", "--fk", "0,0,9"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("elbow_joint"), "{err}");
+    let (code, _, err) = kt(&["robot", "--link", "nope", "--fk", "0"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("no link named \"nope\""), "{err}");
+}
+
+#[test]
+fn pick_demo_succeeds() {
+    let (code, out, err) = kt(&["pick-demo", "--seed", "3"]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(out.contains("grasped block") && out.trim_end().ends_with("result: SUCCESS"), "{out}");
+}
