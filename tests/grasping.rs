@@ -105,3 +105,31 @@ fn a_target_that_would_put_the_fingers_in_the_table_is_a_planner_failure() {
     assert_eq!(r.outcome, Outcome::PlannerFailure, "{}", r.detail);
     assert!(r.detail.contains("table"), "{}", r.detail);
 }
+
+#[test]
+fn a_monitor_can_stop_a_motion() {
+    let (mut world, block) = pick_scene(2).unwrap();
+    let kf = pick_keyframes(&world, block)[0].clone();
+    let mut seen = 0;
+    let r = world.execute_keyframe(&kf, &mut |_| {
+        seen += 1;
+        if seen == 10 {
+            StepControl::Stop
+        } else {
+            StepControl::Continue
+        }
+    });
+    assert_eq!(r.outcome, Outcome::Stopped);
+    assert_eq!(r.steps, 10);
+}
+
+#[test]
+fn a_runaway_body_is_reported_as_physics_instability() {
+    let (mut world, block) = pick_scene(2).unwrap();
+    let kf = pick_keyframes(&world, block)[0].clone();
+    let body = world.objects[block].body;
+    world.physics.bodies[body].set_linvel(rapier3d::math::Vec3::new(0.0, 0.0, 500.0), true);
+    let r = world.execute_keyframe(&kf, &mut |_| StepControl::Continue);
+    assert_eq!(r.outcome, Outcome::PhysicsInstability);
+    assert!(r.detail.contains("block"), "{}", r.detail);
+}

@@ -144,3 +144,31 @@ fn analytic_ik_finds_every_numeric_solution() {
     }
     assert!(equal * 100 >= poses * 90, "the solution counts agree on only {equal} of {poses} poses");
 }
+
+/// An arm that is not a UR5 (forearm 5 cm longer) gets the numeric solver, whose solutions
+/// reproduce the pose.
+#[test]
+fn other_arms_fall_back_to_numeric_ik() {
+    let text = std::fs::read_to_string(scenes_dir().join(UR5_URDF)).unwrap();
+    let text = text.replace(
+        r#"<origin xyz="0 0 0.39225" rpy="0 1.5707963267948966 0"/>"#,
+        r#"<origin xyz="0 0 0.44225" rpy="0 1.5707963267948966 0"/>"#,
+    );
+    let model =
+        harness::urdf::load_urdf_str(&text, std::path::Path::new("long_ur5.urdf"), &LoadOptions::default()).unwrap();
+    let chain = Chain::new(&model, model.link_index("base_link").unwrap(), model.link_index("tool0").unwrap()).unwrap();
+    let ik = ArmIk::new(&model, chain.clone());
+    assert!(!ik.is_analytic());
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..20 {
+        let q: Vec<f64> = (0..6).map(|_| rng.random_range(-PI..PI)).collect();
+        let target = chain.fk(&model, &q);
+        let near: Vec<f64> = q.iter().map(|v| v + rng.random_range(-0.3..0.3)).collect();
+        let sols = ik.solve(&model, &target, &near);
+        assert!(!sols.is_empty(), "no numeric solution near {q:?}");
+        for s in &sols {
+            let (dp, dr) = pose_error(&chain.fk(&model, s), &target);
+            assert!(dp < 1e-6 && dr < 1e-6);
+        }
+    }
+}

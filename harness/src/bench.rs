@@ -70,21 +70,40 @@ pub fn world_benchmarks(
     });
 
     progress("planning");
+    let (start, goal) = scenarios::wall_problem(&wall);
     let mut times = Vec::new();
     let mut solved = 0;
+    let mut waypoints = 0;
     for seed in 0..plans as u64 {
         let t = Instant::now();
-        let ok = wall
-            .plan_to(&scenarios::wall_goal_pose(), Motion::Planned, false, seed)
-            .is_ok_and(|p| !p.ignored_collisions);
+        let result = wall.plan_joint(&start, &[goal.clone()], false, seed);
         times.push(t.elapsed().as_secs_f64());
-        solved += ok as usize;
+        if let Ok(path) = result {
+            solved += 1;
+            waypoints += path.len();
+        }
     }
     times.sort_by(f64::total_cmp);
     rows.push(BenchRow {
         name: "RRT-connect over the wall".into(),
         value: format!("{:.1} ms median", times[times.len() / 2] * 1e3),
-        detail: format!("{solved}/{plans} solved, max {:.1} ms", times.last().unwrap() * 1e3),
+        detail: format!(
+            "{solved}/{plans} solved, max {:.1} ms, {:.1} waypoints after shortcutting",
+            times.last().unwrap() * 1e3,
+            waypoints as f64 / solved.max(1) as f64
+        ),
+    });
+    let mut pose_times = Vec::new();
+    for seed in 0..plans as u64 {
+        let t = Instant::now();
+        let _ = wall.plan_to(&scenarios::wall_goal_pose(), Motion::Planned, false, seed);
+        pose_times.push(t.elapsed().as_secs_f64());
+    }
+    pose_times.sort_by(f64::total_cmp);
+    rows.push(BenchRow {
+        name: "plan to the wall goal pose (all IK branches)".into(),
+        value: format!("{:.1} ms median", pose_times[pose_times.len() / 2] * 1e3),
+        detail: "IK, goal checks, direct move or RRT-connect".into(),
     });
 
     progress("physics");
@@ -95,17 +114,24 @@ pub fn world_benchmarks(
         world.add_object(ObjectSpec::cuboid(&format!("box_{i}"), DVec3::splat(0.02), pose, 0.05, [0.2, 0.5, 0.8, 1.0]));
     }
     world.settle(240).ok();
-    let n = 2400;
-    let t = Instant::now();
-    for _ in 0..n {
-        world.step().ok();
+    for (label, keep_awake) in [("resting, bodies may sleep", false), ("all kept awake", true)] {
+        let n = 2400;
+        let t = Instant::now();
+        for _ in 0..n {
+            if keep_awake {
+                for o in &world.objects {
+                    world.physics.bodies[o.body].wake_up(true);
+                }
+            }
+            world.step().ok();
+        }
+        let per = t.elapsed().as_secs_f64() / n as f64;
+        rows.push(BenchRow {
+            name: format!("physics step, 20 boxes, {label}"),
+            value: format!("{:.1} us", per * 1e6),
+            detail: format!("dt 1/{:.0} s, {:.0} steps/s, robot links kinematic", 1.0 / world.config.dt, 1.0 / per),
+        });
     }
-    let per = t.elapsed().as_secs_f64() / n as f64;
-    rows.push(BenchRow {
-        name: "physics step, 20 boxes resting".into(),
-        value: format!("{:.1} us", per * 1e6),
-        detail: format!("dt 1/{:.0} s, {:.0} steps/s, robot links kinematic", 1.0 / world.config.dt, 1.0 / per),
-    });
     Ok(rows)
 }
 

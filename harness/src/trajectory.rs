@@ -79,3 +79,37 @@ impl Trajectory {
         (q, qd)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stays_within_velocity_limits_and_ends_at_rest() {
+        let path = vec![vec![0.0, 0.0], vec![1.0, -0.5], vec![1.2, 2.0], vec![1.2, 2.0001]];
+        let vmax = [0.8, 1.5];
+        let traj = Trajectory::new(path.clone(), &vmax, 4.0);
+        let n = 2000;
+        for k in 0..=n {
+            let t = traj.duration() * k as f64 / n as f64;
+            let (_, qd) = traj.sample(t);
+            for (v, m) in qd.iter().zip(vmax) {
+                assert!(v.abs() <= m + 1e-9, "{v} exceeds {m} at t {t}");
+            }
+        }
+        let (q0, v0) = traj.sample(0.0);
+        let (q1, v1) = traj.sample(traj.duration());
+        assert_eq!(q0, path[0]);
+        assert!(q1.iter().zip(&path[3]).all(|(a, b)| (a - b).abs() < 1e-12));
+        assert!(v0.iter().chain(&v1).all(|v| v.abs() < 1e-9));
+        // The slowest joint at full speed bounds the duration from below.
+        assert!(traj.duration() >= 2.5 / 1.5);
+    }
+
+    #[test]
+    fn a_single_point_has_zero_duration() {
+        let traj = Trajectory::new(vec![vec![0.3]], &[1.0], 4.0);
+        assert_eq!(traj.duration(), 0.0);
+        assert_eq!(traj.sample(1.0), (vec![0.3], vec![0.0]));
+    }
+}
