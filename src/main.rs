@@ -39,6 +39,19 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Render the four cameras to PNG files and the fused point cloud to cloud.ply.
+    Render {
+        /// Task scene to draw (default: the built-in scene: robot, table, three blocks).
+        #[arg(long)]
+        task: Option<String>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Image width and height (pixels).
+        #[arg(long, default_value_t = 128)]
+        size: u32,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Benchmarks, printed as a table.
     Bench {
         #[command(subcommand)]
@@ -48,6 +61,13 @@ enum Command {
 
 #[derive(Subcommand)]
 enum BenchWhat {
+    /// Four-view RGB-D frames and voxelization.
+    Render {
+        #[arg(long, default_value_t = 128)]
+        size: u32,
+        #[arg(long, default_value_t = 100)]
+        frames: usize,
+    },
     /// IK, collision checks, planning and physics stepping.
     World {
         /// Planning problems (seeds) to time.
@@ -70,6 +90,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Robot { urdf, fk, link, package_path } => robot(urdf, fk, link, package_path),
         Command::PickDemo { seed } => pick_demo(seed),
+        Command::Render { task, seed, size, out } => render(task, seed, size, out),
+        Command::Bench { what: BenchWhat::Render { size, frames } } => {
+            let rows = harness::bench::render_benchmarks(size, frames.max(1)).map_err(|e| anyhow::anyhow!("{e}"))?;
+            print!("{}", harness::bench::format_table(&rows));
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Bench { what: BenchWhat::World { plans } } => {
             let rows = harness::bench::world_benchmarks(plans.max(1), &mut |stage| eprintln!("running: {stage}"))?;
             print!("{}", harness::bench::format_table(&rows));
@@ -220,4 +246,40 @@ fn pick_demo(seed: u64) -> Result<ExitCode> {
     let ok = held && lifted >= 0.10 && after < 0.01;
     println!("result: {}", if ok { "SUCCESS" } else { "FAILED" });
     Ok(if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+fn render(task: Option<String>, seed: u64, size: u32, out: PathBuf) -> Result<ExitCode> {
+    if let Some(name) = task {
+        bail!("unknown task \"{name}\": no tasks are implemented yet (omit --task for the built-in scene)");
+    }
+    let world = scenarios::render_scene(seed)?;
+    let cameras = harness::camera::rlbench_cameras(size, size);
+    let t = Instant::now();
+    let mut renderer = harness::render::Renderer::new(size, size, cameras.len() as u32)?;
+    let t_init = t.elapsed();
+    let t = Instant::now();
+    let images = renderer.render(&world, &cameras)?;
+    let t_frame = t.elapsed();
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    for img in &images {
+        harness::image_io::write_rgb_png(&out.join(format!("{}_rgb.png", img.name)), img)
+            .with_context(|| format!("writing {}", out.display()))?;
+        harness::image_io::write_depth_png(&out.join(format!("{}_depth.png", img.name)), img)
+            .with_context(|| format!("writing {}", out.display()))?;
+    }
+    let cloud = harness::pointcloud::PointCloud::fuse(&images);
+    cloud.write_ply(&out.join("cloud.ply")).with_context(|| format!("writing {}", out.join("cloud.ply").display()))?;
+    println!("adapter: {}", renderer.adapter_name());
+    println!(
+        "rendered {} cameras at {size}x{size} in {:.1} ms (renderer start {:.0} ms); {} points",
+        images.len(),
+        t_frame.as_secs_f64() * 1e3,
+        t_init.as_secs_f64() * 1e3,
+        cloud.len()
+    );
+    for img in &images {
+        println!("  {}_rgb.png, {}_depth.png", img.name, img.name);
+    }
+    println!("  cloud.ply\nwritten to {}", out.display());
+    Ok(ExitCode::SUCCESS)
 }

@@ -145,3 +145,60 @@ pub fn format_table(rows: &[BenchRow]) -> String {
     }
     out
 }
+
+/// `kt bench render`: four-view frames with readback, point fusion, voxelization.
+pub fn render_benchmarks(size: u32, frames: usize) -> Result<Vec<BenchRow>, Box<dyn std::error::Error + Send + Sync>> {
+    use crate::camera::rlbench_cameras;
+    use crate::pointcloud::PointCloud;
+    use crate::render::Renderer;
+    use crate::voxel::{VoxelGrid, SCENE_MAX, SCENE_MIN};
+    let mut world = scenarios::render_scene(0)?;
+    let cameras = rlbench_cameras(size, size);
+    let t = Instant::now();
+    let mut renderer = Renderer::new(size, size, cameras.len() as u32)?;
+    let init = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let mut images = renderer.render(&world, &cameras)?;
+    let first = t.elapsed().as_secs_f64();
+    let mut rows = vec![BenchRow {
+        name: "renderer start, first frame".into(),
+        value: format!("{:.0} ms, {:.0} ms", init * 1e3, first * 1e3),
+        detail: renderer.adapter_name(),
+    }];
+    let t = Instant::now();
+    for _ in 0..frames {
+        world.step()?;
+        images = renderer.render(&world, &cameras)?;
+    }
+    let per = t.elapsed().as_secs_f64() / frames as f64;
+    rows.push(BenchRow {
+        name: format!("4-view {size}x{size} RGB-D frame, readback included"),
+        value: format!("{:.2} ms", per * 1e3),
+        detail: format!("{frames} frames, one physics step between frames (not timed separately)"),
+    });
+    let t = Instant::now();
+    let mut cloud = PointCloud::default();
+    for _ in 0..frames {
+        cloud = PointCloud::fuse(&images);
+    }
+    let per = t.elapsed().as_secs_f64() / frames as f64;
+    rows.push(BenchRow {
+        name: "fuse 4 views into a point cloud".into(),
+        value: format!("{:.2} ms", per * 1e3),
+        detail: format!("{} points", cloud.len()),
+    });
+    for res in [24usize, 48, 96, 100] {
+        let t = Instant::now();
+        let mut occupied = 0;
+        for _ in 0..frames.min(50) {
+            occupied = VoxelGrid::from_points(&cloud, res, SCENE_MIN, SCENE_MAX).occupied_count();
+        }
+        let per = t.elapsed().as_secs_f64() / frames.min(50) as f64;
+        rows.push(BenchRow {
+            name: format!("voxelize {res}^3"),
+            value: format!("{:.2} ms", per * 1e3),
+            detail: format!("{occupied} occupied voxels, 7 channels"),
+        });
+    }
+    Ok(rows)
+}

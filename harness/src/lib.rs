@@ -2,20 +2,25 @@
 //! collision checking and planning, rapier physics with grasping, and keyframe execution.
 
 pub mod bench;
+pub mod camera;
 pub mod collision;
 pub mod error;
 pub mod execute;
 pub mod geometry;
 pub mod gripper;
+pub mod image_io;
 pub mod kinematics;
 pub mod math;
 pub mod model;
 pub mod planner;
+pub mod pointcloud;
+pub mod render;
 pub mod robot;
 pub mod scenarios;
 pub mod trajectory;
 pub mod ur5_ik;
 pub mod urdf;
+pub mod voxel;
 pub mod world;
 
 pub use error::LoadError;

@@ -89,3 +89,20 @@ pub fn wall_problem(world: &World) -> (Vec<f64>, Vec<f64>) {
         .expect("the wall goal has a collision-free IK solution");
     (start, goal)
 }
+
+/// The built-in scene `kt render` draws before tasks exist: the robot at home, the table, and
+/// three coloured blocks.
+pub fn render_scene(seed: u64) -> Result<World, LoadError> {
+    let mut world = World::with_default_robot(seed)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let colors = [[0.85, 0.1, 0.1, 1.0], [0.1, 0.7, 0.2, 1.0], [0.15, 0.3, 0.9, 1.0]];
+    for (i, rgba) in colors.into_iter().enumerate() {
+        let x = 0.1 + 0.15 * i as f64 + rng.random_range(-0.03..0.03);
+        let y = rng.random_range(-0.25..0.25);
+        let yaw = rng.random_range(-1.0..1.0);
+        let pose = DPose3::from_parts(DVec3::new(x, y, TABLE_TOP + BLOCK_HALF), DQuat::from_rotation_z(yaw));
+        world.add_object(ObjectSpec::cuboid(&format!("block_{i}"), DVec3::splat(BLOCK_HALF), pose, 0.05, rgba));
+    }
+    world.settle(10).map_err(|e| LoadError::new(std::path::Path::new("render_scene"), "", e.0))?;
+    Ok(world)
+}

@@ -149,6 +149,17 @@ impl BodyTag {
     }
 }
 
+/// Scenery drawn by the renderer that is not an object: the table top and the floor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StaticVisual {
+    pub geometry: Geometry,
+    /// World pose of the geometry.
+    pub pose: DPose3,
+    pub rgba: [f32; 4],
+}
+
+static NEXT_WORLD_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
 /// A runaway or NaN body.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Instability(pub String);
@@ -172,6 +183,8 @@ pub struct World {
     gripper_value: f64,
     link_bodies: Vec<Option<RigidBodyHandle>>,
     table_colliders: Vec<ColliderHandle>,
+    statics: Vec<StaticVisual>,
+    id: u64,
     time: f64,
     steps: u64,
     seed: u64,
@@ -204,6 +217,18 @@ impl World {
             )),
             Some(table),
         );
+        let statics = [(top, [0.62, 0.5, 0.38, 1.0]), (floor, [0.45, 0.45, 0.48, 1.0])]
+            .into_iter()
+            .map(|(c, rgba)| {
+                let col = &physics.colliders[c];
+                let h = col.shape().as_cuboid().expect("table parts are boxes").half_extents;
+                StaticVisual {
+                    geometry: Geometry::Box { half_extents: DVec3::new(h.x as f64, h.y as f64, h.z as f64) },
+                    pose: from_pose(col.position()),
+                    rgba,
+                }
+            })
+            .collect();
 
         let mut link_bodies = vec![None; robot.model.links.len()];
         let home = robot.home.clone();
@@ -240,6 +265,8 @@ impl World {
             gripper_value: open,
             link_bodies,
             table_colliders: vec![top, floor],
+            statics,
+            id: NEXT_WORLD_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             time: 0.0,
             steps: 0,
             seed,
@@ -330,6 +357,15 @@ impl World {
         self.held.iter().map(|h| h.object).collect()
     }
 
+    /// A number unique to this world in this process (the renderer keys uploads on it).
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    pub fn statics(&self) -> &[StaticVisual] {
+        &self.statics
+    }
+
     pub fn is_table_collider(&self, c: ColliderHandle) -> bool {
         self.table_colliders.contains(&c)
     }
@@ -345,6 +381,9 @@ impl World {
                 self.physics.bodies[*b].set_position(to_pose(&poses[l]), true);
             }
         }
+        // Colliders follow their bodies only at the next step; queries before it (planning,
+        // ray casts) must see the new configuration.
+        self.physics.bodies.propagate_modified_body_positions_to_colliders(&mut self.physics.colliders);
     }
 
     /// Commands the joint configuration reached at the end of the next step.

@@ -1,0 +1,481 @@
+//! Headless wgpu rendering of the world's visual geometry into RGB and metric depth.
+//!
+//! All cameras render into one atlas (camera k at x offset k * width) in a single pass, and
+//! two copies bring colour and depth back. Geometry is uploaded once per scene; each frame
+//! writes only the model matrices and camera matrices.
+
+mod mesh;
+
+pub use mesh::{tessellate, Vertex};
+
+use crate::camera::{CameraSpec, Intrinsics};
+use crate::geometry::Geometry;
+use crate::math::{DMat3, DPose3};
+use crate::world::World;
+use std::fmt;
+use wgpu::util::DeviceExt;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderError(pub String);
+
+impl fmt::Display for RenderError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "renderer: {}", self.0)
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+/// One camera's images and calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraImage {
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    /// Row-major RGB8.
+    pub rgb: Vec<u8>,
+    /// Row-major depth along the optical axis (m); `far` where nothing was hit.
+    pub depth: Vec<f32>,
+    pub intrinsics: Intrinsics,
+    /// Camera-to-world pose (OpenCV axes: x right, y down, z forward).
+    pub pose: DPose3,
+    pub near: f64,
+    pub far: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Source {
+    Link(usize),
+    Object(usize),
+    Static(usize),
+}
+
+struct Draw {
+    source: Source,
+    local: DPose3,
+    first: u32,
+    count: u32,
+    color: [f32; 4],
+}
+
+struct GpuScene {
+    key: (u64, usize),
+    vertices: wgpu::Buffer,
+    draws: Vec<Draw>,
+    models: wgpu::Buffer,
+    model_group: wgpu::BindGroup,
+}
+
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    info: wgpu::AdapterInfo,
+    pipeline: wgpu::RenderPipeline,
+    model_layout: wgpu::BindGroupLayout,
+    camera_layout: wgpu::BindGroupLayout,
+    cameras: Vec<(wgpu::Buffer, wgpu::BindGroup)>,
+    width: u32,
+    height: u32,
+    slots: u32,
+    color: wgpu::Texture,
+    depth_value: wgpu::Texture,
+    depth_test: wgpu::Texture,
+    readback: wgpu::Buffer,
+    row_bytes: u32,
+    uniform_stride: u64,
+    scene: Option<GpuScene>,
+}
+
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+const DEPTH_VALUE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+const DEPTH_TEST_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+const CAMERA_UNIFORM_BYTES: u64 = 64 * 2 + 16;
+const MODEL_UNIFORM_BYTES: u64 = 64 + 16;
+const BACKGROUND: wgpu::Color = wgpu::Color { r: 0.0, g: 0.0, b: 0.0, a: 1.0 };
+
+fn align(v: u64, a: u64) -> u64 {
+    v.div_ceil(a) * a
+}
+
+impl Renderer {
+    /// A renderer for up to `slots` cameras of `width` x `height`. Uses a GPU when there is
+    /// one, else a software adapter (Mesa's lavapipe or llvmpipe).
+    pub fn new(width: u32, height: u32, slots: u32) -> Result<Self, RenderError> {
+        if width == 0 || height == 0 || slots == 0 {
+            return Err(RenderError(format!("invalid image size {width}x{height} for {slots} cameras")));
+        }
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            apply_limit_buckets: false,
+        }))
+        .map_err(|e| {
+            RenderError(format!(
+                "no graphics adapter ({e}). Without a GPU, install Mesa's software Vulkan driver: \
+                 `apt-get install mesa-vulkan-drivers libvulkan1` (or set WGPU_BACKEND=gl with libegl1 libgl1-mesa-dri)"
+            ))
+        })?;
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        if width * slots > limits.max_texture_dimension_2d || height > limits.max_texture_dimension_2d {
+            return Err(RenderError(format!(
+                "{slots} cameras of {width}x{height} exceed the adapter's {} pixel texture limit",
+                limits.max_texture_dimension_2d
+            )));
+        }
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("kt renderer"),
+            required_features: wgpu::Features::empty(),
+            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(limits.clone()),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| RenderError(format!("cannot open the adapter \"{}\": {e}", info.name)))?;
+        let uniform_stride = align(MODEL_UNIFORM_BYTES, device.limits().min_uniform_buffer_offset_alignment as u64);
+
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("kt shader"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+        });
+        let uniform_entry = |dynamic: bool, size: u64| wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: dynamic,
+                min_binding_size: wgpu::BufferSize::new(size),
+            },
+            count: None,
+        };
+        let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("camera"),
+            entries: &[uniform_entry(false, CAMERA_UNIFORM_BYTES)],
+        });
+        let model_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("model"),
+            entries: &[uniform_entry(true, MODEL_UNIFORM_BYTES)],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("kt layout"),
+            bind_group_layouts: &[Some(&camera_layout), Some(&model_layout)],
+            immediate_size: 0,
+        });
+        let vertex_layout = wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<Vertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+        };
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("kt pipeline"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(vertex_layout)],
+            },
+            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_TEST_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(COLOR_FORMAT.into()), Some(DEPTH_VALUE_FORMAT.into())],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let cameras = (0..slots)
+            .map(|_| {
+                let buf = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("camera uniform"),
+                    size: CAMERA_UNIFORM_BYTES,
+                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("camera"),
+                    layout: &camera_layout,
+                    entries: &[wgpu::BindGroupEntry { binding: 0, resource: buf.as_entire_binding() }],
+                });
+                (buf, group)
+            })
+            .collect();
+        let size = wgpu::Extent3d { width: width * slots, height, depth_or_array_layers: 1 };
+        let target = |format, usage, label| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let out_usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+        let color = target(COLOR_FORMAT, out_usage, "colour");
+        let depth_value = target(DEPTH_VALUE_FORMAT, out_usage, "depth value");
+        let depth_test = target(DEPTH_TEST_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, "depth test");
+        let row_bytes = align(width as u64 * slots as u64 * 4, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64) as u32;
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: 2 * row_bytes as u64 * height as u64,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Ok(Self {
+            device,
+            queue,
+            info,
+            pipeline,
+            model_layout,
+            camera_layout,
+            cameras,
+            width,
+            height,
+            slots,
+            color,
+            depth_value,
+            depth_test,
+            readback,
+            row_bytes,
+            uniform_stride,
+            scene: None,
+        })
+    }
+
+    /// The adapter in use, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
+    pub fn adapter_name(&self) -> String {
+        format!("{} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
+    }
+
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// Uploads the world's geometry unless this world's geometry is already on the GPU.
+    fn ensure_scene(&mut self, world: &World) {
+        let key = (world.id(), world.objects.len());
+        if self.scene.as_ref().is_some_and(|s| s.key == key) {
+            return;
+        }
+        let mut vertices: Vec<Vertex> = Vec::new();
+        let mut draws = Vec::new();
+        let mut add = |source: Source, geometry: &Geometry, local: DPose3, color: [f32; 4]| {
+            let tris = tessellate(geometry);
+            draws.push(Draw { source, local, first: vertices.len() as u32, count: tris.len() as u32, color });
+            vertices.extend(tris);
+        };
+        for (i, s) in world.statics().iter().enumerate() {
+            add(Source::Static(i), &s.geometry, s.pose, s.rgba);
+        }
+        for (l, link) in world.robot.model.links.iter().enumerate() {
+            for vis in &link.visuals {
+                add(Source::Link(l), &vis.geometry, vis.origin, vis.rgba);
+            }
+        }
+        for (o, obj) in world.objects.iter().enumerate() {
+            for (g, local) in &obj.parts {
+                add(Source::Object(o), g, *local, obj.rgba);
+            }
+        }
+        let vertex_buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("vertices"),
+            contents: bytemuck::cast_slice(&vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let models = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("models"),
+            size: (self.uniform_stride * draws.len().max(1) as u64),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let model_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("model"),
+            layout: &self.model_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &models,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(MODEL_UNIFORM_BYTES),
+                }),
+            }],
+        });
+        self.scene = Some(GpuScene { key, vertices: vertex_buffer, draws, models, model_group });
+    }
+
+    /// Renders every camera of `cameras` (at most `slots`, each of the renderer's size).
+    pub fn render(&mut self, world: &World, cameras: &[CameraSpec]) -> Result<Vec<CameraImage>, RenderError> {
+        if cameras.len() > self.slots as usize {
+            return Err(RenderError(format!("{} cameras but the renderer has {} slots", cameras.len(), self.slots)));
+        }
+        if let Some(c) = cameras.iter().find(|c| c.width != self.width || c.height != self.height) {
+            return Err(RenderError(format!(
+                "camera \"{}\" is {}x{} but the renderer draws {}x{}",
+                c.name, c.width, c.height, self.width, self.height
+            )));
+        }
+        self.ensure_scene(world);
+        let scene = self.scene.as_ref().expect("scene uploaded");
+
+        // Per frame: only poses change.
+        let links = world.link_poses();
+        let mut model_bytes = vec![0u8; (self.uniform_stride as usize) * scene.draws.len().max(1)];
+        for (i, d) in scene.draws.iter().enumerate() {
+            let body = match d.source {
+                Source::Link(l) => links[l],
+                Source::Object(o) => world.object_pose(o),
+                Source::Static(_) => DPose3::IDENTITY,
+            };
+            let m = (body * d.local).to_mat4().as_mat4();
+            let off = i * self.uniform_stride as usize;
+            model_bytes[off..off + 64].copy_from_slice(bytemuck::cast_slice(&m.to_cols_array()));
+            model_bytes[off + 64..off + 80].copy_from_slice(bytemuck::cast_slice(&d.color));
+        }
+        self.queue.write_buffer(&scene.models, 0, &model_bytes);
+
+        let mut poses = Vec::new();
+        for (k, cam) in cameras.iter().enumerate() {
+            let pose = cam.pose(world);
+            poses.push(pose);
+            let view = pose.inverse().to_mat4();
+            let k_ = cam.intrinsics();
+            let (w, h, n, f) = (cam.width as f64, cam.height as f64, cam.near, cam.far);
+            // OpenCV camera frame to wgpu clip space (NDC y up, z in [0, 1]).
+            let proj = glamx::DMat4::from_cols_array_2d(&[
+                [2.0 * k_.fx / w, 0.0, 0.0, 0.0],
+                [0.0, -2.0 * k_.fy / h, 0.0, 0.0],
+                [2.0 * k_.cx / w - 1.0, 1.0 - 2.0 * k_.cy / h, f / (f - n), 1.0],
+                [0.0, 0.0, -f * n / (f - n), 0.0],
+            ]);
+            let light = (DMat3::from_quat(pose.rotation) * glamx::DVec3::new(0.3, 0.5, 1.0)).normalize();
+            let mut bytes = Vec::with_capacity(CAMERA_UNIFORM_BYTES as usize);
+            bytes.extend_from_slice(bytemuck::cast_slice(&(proj * view).as_mat4().to_cols_array()));
+            bytes.extend_from_slice(bytemuck::cast_slice(&view.as_mat4().to_cols_array()));
+            bytes.extend_from_slice(bytemuck::cast_slice(&[light.x as f32, light.y as f32, light.z as f32, 0.0]));
+            self.queue.write_buffer(&self.cameras[k].0, 0, &bytes);
+        }
+
+        let color_view = self.color.create_view(&Default::default());
+        let depth_value_view = self.depth_value.create_view(&Default::default());
+        let depth_test_view = self.depth_test.create_view(&Default::default());
+        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("cameras"),
+                color_attachments: &[
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &color_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations { load: wgpu::LoadOp::Clear(BACKGROUND), store: wgpu::StoreOp::Store },
+                    }),
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &depth_value_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    }),
+                ],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth_test_view,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_vertex_buffer(0, scene.vertices.slice(..));
+            for k in 0..cameras.len() {
+                let x = (k as u32 * self.width) as f32;
+                pass.set_viewport(x, 0.0, self.width as f32, self.height as f32, 0.0, 1.0);
+                pass.set_scissor_rect(k as u32 * self.width, 0, self.width, self.height);
+                pass.set_bind_group(0, &self.cameras[k].1, &[]);
+                for (i, d) in scene.draws.iter().enumerate() {
+                    pass.set_bind_group(1, &scene.model_group, &[(i as u64 * self.uniform_stride) as u32]);
+                    pass.draw(d.first..d.first + d.count, 0..1);
+                }
+            }
+        }
+        let extent = wgpu::Extent3d { width: self.width * self.slots, height: self.height, depth_or_array_layers: 1 };
+        for (i, tex) in [&self.color, &self.depth_value].into_iter().enumerate() {
+            encoder.copy_texture_to_buffer(
+                tex.as_image_copy(),
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &self.readback,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: i as u64 * self.row_bytes as u64 * self.height as u64,
+                        bytes_per_row: Some(self.row_bytes),
+                        rows_per_image: Some(self.height),
+                    },
+                },
+                extent,
+            );
+        }
+        self.queue.submit([encoder.finish()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        self.readback.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError(format!("waiting for the GPU: {e}")))?;
+        rx.recv()
+            .map_err(|e| RenderError(format!("readback: {e}")))?
+            .map_err(|e| RenderError(format!("readback: {e}")))?;
+        let images = {
+            let data = self.readback.get_mapped_range(..).map_err(|e| RenderError(format!("readback: {e}")))?;
+            let plane = self.row_bytes as usize * self.height as usize;
+            cameras
+                .iter()
+                .enumerate()
+                .map(|(k, cam)| {
+                    let n = cam.pixels();
+                    let mut rgb = Vec::with_capacity(n * 3);
+                    let mut depth = Vec::with_capacity(n);
+                    for v in 0..self.height as usize {
+                        let row = v * self.row_bytes as usize + k * self.width as usize * 4;
+                        for u in 0..self.width as usize {
+                            let c = row + u * 4;
+                            rgb.extend_from_slice(&data[c..c + 3]);
+                            let bits = u32::from_le_bytes(data[plane + c..plane + c + 4].try_into().unwrap());
+                            depth.push(if bits == 0 { cam.far as f32 } else { f32::from_bits(bits) });
+                        }
+                    }
+                    CameraImage {
+                        name: cam.name.clone(),
+                        width: cam.width,
+                        height: cam.height,
+                        rgb,
+                        depth,
+                        intrinsics: cam.intrinsics(),
+                        pose: poses[k],
+                        near: cam.near,
+                        far: cam.far,
+                    }
+                })
+                .collect()
+        };
+        self.readback.unmap();
+        let _ = &self.camera_layout;
+        Ok(images)
+    }
+}

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Installs what kt needs beyond a Rust toolchain: Mesa's software renderers, for machines
+# without a GPU. Safe to run again.
+set -euo pipefail
+if command -v apt-get >/dev/null 2>&1; then
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends \
+    mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
+else
+  echo "setup.sh: no apt-get; install Mesa's Vulkan driver (lavapipe) with your package manager" >&2
+fi
+command -v cargo >/dev/null || { echo "setup.sh: install a Rust toolchain (https://rustup.rs) first" >&2; exit 1; }
+cargo build --release

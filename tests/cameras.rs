@@ -1,0 +1,196 @@
+//! The renderer against a ray-cast reference, the camera model's projection, and voxels.
+
+use harness::camera::{raycast_depth, rlbench_cameras, CameraSpec};
+use harness::math::{DPose3, DQuat, DVec3};
+use harness::pointcloud::PointCloud;
+use harness::render::{CameraImage, Renderer};
+use harness::robot::{top_down, Robot};
+use harness::scenarios;
+use harness::voxel::{VoxelGrid, CH_OCCUPANCY, CH_RGB, SCENE_MAX, SCENE_MIN};
+use harness::world::{BodyKind, ObjectSpec, World, WorldConfig, TABLE_TOP};
+use std::sync::Mutex;
+
+/// One renderer for the whole file: device creation is the slow part.
+static RENDERER: Mutex<Option<Renderer>> = Mutex::new(None);
+
+fn render(world: &World, cams: &[CameraSpec]) -> Vec<CameraImage> {
+    let mut guard = RENDERER.lock().unwrap_or_else(|e| e.into_inner());
+    let r = guard.get_or_insert_with(|| Renderer::new(128, 128, 4).expect("a wgpu adapter (mesa-vulkan-drivers)"));
+    r.render(world, cams).unwrap()
+}
+
+/// Fraction of non-silhouette pixels where rendered and ray-cast depth agree within 1 mm.
+/// A pixel is on a silhouette when any 8-neighbour of it, in the reference, is 2 cm or more
+/// nearer or farther.
+fn agreement(img: &CameraImage, reference: &[f32]) -> (f64, usize) {
+    let (w, h) = (img.width as i64, img.height as i64);
+    let (mut good, mut total) = (0usize, 0usize);
+    for v in 0..h {
+        for u in 0..w {
+            let d = reference[(v * w + u) as usize];
+            let mut edge = false;
+            for dv in -1..=1 {
+                for du in -1..=1 {
+                    let (x, y) = (u + du, v + dv);
+                    if x >= 0 && y >= 0 && x < w && y < h && (reference[(y * w + x) as usize] - d).abs() >= 0.02 {
+                        edge = true;
+                    }
+                }
+            }
+            if edge {
+                continue;
+            }
+            total += 1;
+            if (img.depth[(v * w + u) as usize] - d).abs() <= 0.001 {
+                good += 1;
+            }
+        }
+    }
+    (good as f64 / total.max(1) as f64, total)
+}
+
+fn assert_depth_matches(world: &World, label: &str) {
+    let cams = rlbench_cameras(128, 128);
+    let images = render(world, &cams);
+    for (img, cam) in images.iter().zip(&cams) {
+        let reference = raycast_depth(world, cam);
+        let (frac, n) = agreement(img, &reference);
+        eprintln!("{label}, {}: {:.2}% of {n} non-silhouette pixels within 1 mm", cam.name, frac * 100.0);
+        assert!(frac >= 0.99, "{label}, {}: only {:.2}% of {n} pixels within 1 mm", cam.name, frac * 100.0);
+    }
+}
+
+#[test]
+fn depth_matches_ray_casting_on_the_table_scene() {
+    assert_depth_matches(&scenarios::render_scene(1).unwrap(), "table with blocks");
+}
+
+#[test]
+fn depth_matches_ray_casting_with_the_robot_in_view() {
+    let mut world = scenarios::render_scene(2).unwrap();
+    // The arm reaching forward and low, in front of every fixed camera.
+    let target = DPose3::from_parts(DVec3::new(0.35, -0.1, TABLE_TOP + 0.15), top_down(0.4));
+    let q = world.robot.ik(&target, &world.robot.home.clone())[0].clone();
+    world.set_arm_configuration(&q);
+    assert_depth_matches(&world, "robot in view");
+}
+
+#[test]
+fn depth_matches_ray_casting_with_the_wrist_camera_close_to_an_object() {
+    let (mut world, block) = scenarios::pick_scene(5).unwrap();
+    let p = world.object_pose(block).translation;
+    let target = DPose3::from_parts(p + DVec3::new(0.0, 0.0, 0.06), top_down(0.0));
+    let q = world.robot.ik(&target, &world.robot.home.clone())[0].clone();
+    world.set_arm_configuration(&q);
+    assert_depth_matches(&world, "wrist close to a block");
+    // The block fills a good part of the wrist image.
+    let wrist = &render(&world, &rlbench_cameras(128, 128))[3];
+    let near = wrist.depth.iter().filter(|&&d| d < 0.2).count();
+    assert!(near > 1000, "only {near} wrist pixels nearer than 20 cm");
+}
+
+/// A robot standing far from the table, so the scene bounds hold only the table and what is
+/// placed on it.
+fn empty_table() -> World {
+    let mut robot = Robot::ur5_robotiq().unwrap();
+    robot.base_pose = DPose3::from_translation(DVec3::new(-4.0, 3.0, 0.0));
+    World::new(robot, WorldConfig::default(), 0)
+}
+
+fn green_box(world: &mut World, centre: DVec3, half: DVec3) {
+    let mut spec =
+        ObjectSpec::cuboid("green_box", half, DPose3::from_parts(centre, DQuat::IDENTITY), 0.1, [0.0, 1.0, 0.0, 1.0]);
+    spec.kind = BodyKind::Fixed;
+    world.add_object(spec);
+}
+
+#[test]
+fn a_box_appears_where_the_camera_model_projects_it_in_its_colour() {
+    let mut world = empty_table();
+    let centre = DVec3::new(0.3, 0.1, TABLE_TOP + 0.05);
+    green_box(&mut world, centre, DVec3::splat(0.05));
+    let cams = rlbench_cameras(128, 128);
+    let images = render(&world, &cams);
+    for (img, cam) in images.iter().zip(&cams).take(3) {
+        // The top-face centre, projected with the intrinsics and extrinsics the image carries.
+        let top = centre + DVec3::new(0.0, 0.0, 0.05);
+        let p = img.pose.inverse() * top;
+        let k = img.intrinsics;
+        let (u, v) = ((k.fx * p.x / p.z + k.cx) as usize, (k.fy * p.y / p.z + k.cy) as usize);
+        let i = v * 128 + u;
+        let rgb = &img.rgb[3 * i..3 * i + 3];
+        assert!(rgb[1] > 100 && rgb[0] < 30 && rgb[2] < 30, "{}: pixel ({u},{v}) is {rgb:?}", cam.name);
+        assert!((img.depth[i] as f64 - p.z).abs() < 0.01, "{}: depth {} vs {}", cam.name, img.depth[i], p.z);
+        // And nothing green far from it.
+        let green_far = (0..128 * 128).filter(|&j| {
+            let (x, y) = ((j % 128) as i64, (j / 128) as i64);
+            let c = &img.rgb[3 * j..3 * j + 3];
+            c[1] > 100 && c[0] < 30 && ((x - u as i64).abs() > 30 || (y - v as i64).abs() > 30)
+        });
+        assert_eq!(green_far.count(), 0, "{}: green pixels away from the box", cam.name);
+    }
+}
+
+fn scene_grid(world: &World, res: usize) -> VoxelGrid {
+    let images = render(world, &rlbench_cameras(128, 128));
+    VoxelGrid::from_points(&PointCloud::fuse(&images), res, SCENE_MIN, SCENE_MAX)
+}
+
+/// The first voxel layer wholly above the table top.
+fn above_table(grid: &VoxelGrid) -> usize {
+    let s = grid.voxel_size()[2];
+    ((TABLE_TOP as f32 - grid.min[2]) / s).floor() as usize + 2
+}
+
+#[test]
+fn voxelizing_a_known_box_fills_exactly_its_voxels() {
+    let mut world = empty_table();
+    let (centre, half) = (DVec3::new(0.25, -0.1, TABLE_TOP + 0.06), DVec3::new(0.05, 0.08, 0.06));
+    green_box(&mut world, centre, half);
+    let grid = scene_grid(&world, 100);
+    let s = grid.voxel_size();
+    let lo = [centre.x - half.x, centre.y - half.y, centre.z - half.z];
+    let hi = [centre.x + half.x, centre.y + half.y, centre.z + half.z];
+    let mut top_cells = 0;
+    for ix in 0..100 {
+        for iy in 0..100 {
+            for iz in above_table(&grid)..100 {
+                let c = [ix, iy, iz];
+                let c_lo = [0, 1, 2].map(|a| grid.min[a] as f64 + c[a] as f64 * s[a] as f64);
+                let c_hi = [0, 1, 2].map(|a| c_lo[a] + s[a] as f64);
+                let touches_box = (0..3).all(|a| c_hi[a] > lo[a] - 1e-6 && c_lo[a] < hi[a] + 1e-6);
+                if grid.occupied(ix, iy, iz) {
+                    assert!(touches_box, "voxel {c:?} is occupied outside the box");
+                    let [r, g, b] = [0, 1, 2].map(|k| grid.get(CH_RGB + k, ix, iy, iz));
+                    assert!(g > r + 0.3 && g > b + 0.3, "voxel {c:?} is not green: {:?}", [r, g, b]);
+                }
+                // Voxels inside the top face (one voxel in from its edges) are all seen.
+                let inside_top = (0..2).all(|a| c_lo[a] > lo[a] + s[a] as f64 && c_hi[a] < hi[a] - s[a] as f64)
+                    && c_lo[2] <= hi[2]
+                    && c_hi[2] > hi[2];
+                if inside_top {
+                    top_cells += 1;
+                    assert!(grid.occupied(ix, iy, iz), "top-face voxel {c:?} is empty");
+                }
+            }
+        }
+    }
+    assert!(top_cells > 50, "only {top_cells} top-face voxels checked");
+}
+
+#[test]
+fn an_empty_table_gives_an_empty_grid_above_it() {
+    let world = empty_table();
+    for res in [24, 48, 100] {
+        let grid = scene_grid(&world, res);
+        let first = above_table(&grid);
+        for ix in 0..res {
+            for iy in 0..res {
+                for iz in first..res {
+                    assert_eq!(grid.get(CH_OCCUPANCY, ix, iy, iz), 0.0, "res {res}: voxel {:?} occupied", [ix, iy, iz]);
+                }
+            }
+        }
+        assert!(grid.occupied_count() > 0, "res {res}: the table top itself should be seen");
+    }
+}
