@@ -52,6 +52,15 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// List the tasks, one per line with a short description.
+    Tasks,
+    /// Run a task's scripted demonstration with the real planner and physics.
+    RunDemo {
+        #[arg(long)]
+        task: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Benchmarks, printed as a table.
     Bench {
         #[command(subcommand)]
@@ -91,6 +100,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Robot { urdf, fk, link, package_path } => robot(urdf, fk, link, package_path),
         Command::PickDemo { seed } => pick_demo(seed),
         Command::Render { task, seed, size, out } => render(task, seed, size, out),
+        Command::Tasks => {
+            for t in tasks::all() {
+                println!("{:<30} {}", t.name(), t.description());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::RunDemo { task, seed } => run_demo(&task, seed),
         Command::Bench { what: BenchWhat::Render { size, frames } } => {
             let rows = harness::bench::render_benchmarks(size, frames.max(1)).map_err(|e| anyhow::anyhow!("{e}"))?;
             print!("{}", harness::bench::format_table(&rows));
@@ -282,4 +298,39 @@ fn render(task: Option<String>, seed: u64, size: u32, out: PathBuf) -> Result<Ex
     }
     println!("  cloud.ply\nwritten to {}", out.display());
     Ok(ExitCode::SUCCESS)
+}
+
+fn run_demo(name: &str, seed: u64) -> Result<ExitCode> {
+    let task = tasks::by_name(name)?;
+    let t = Instant::now();
+    let mut inst = harness::task::instantiate(task.as_ref(), seed)?;
+    println!(
+        "{name} seed {seed}: scene built in {:.0} ms ({} resamples), {} scripted keyframes",
+        t.elapsed().as_secs_f64() * 1e3,
+        inst.resamples,
+        inst.demo.len()
+    );
+    let names: Vec<String> = inst.demo.iter().map(|s| s.name.clone()).collect();
+    let t = Instant::now();
+    let result = inst.run_demo(&mut |i, r| {
+        println!(
+            "  {:>2} {:<28} {:?}{}  ({} steps, plan {:.1} ms{}{})",
+            i + 1,
+            names[i],
+            r.outcome,
+            if r.detail.is_empty() { String::new() } else { format!(": {}", r.detail) },
+            r.steps,
+            r.plan_wall_seconds * 1e3,
+            if r.attached.is_empty() { String::new() } else { format!(", grasped {}", r.attached.join(", ")) },
+            if r.released.is_empty() { String::new() } else { format!(", released {}", r.released.join(", ")) },
+        );
+    });
+    println!(
+        "conditions after {} keyframes ({:.2} s wall, {:.1} s simulated):",
+        result.keyframes_used,
+        t.elapsed().as_secs_f64(),
+        inst.world.time()
+    );
+    println!("{}", result.evaluation);
+    Ok(if result.success { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }

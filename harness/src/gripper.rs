@@ -1,9 +1,10 @@
 //! Opening and closing the gripper, and RLBench-style attachment of what it closes on.
 //!
 //! Both fingers move together (the 2F-85 is one motor through a linkage) as kinematic bodies,
-//! so they push an off-centre object towards the middle until both pads touch it, or stop
-//! when a pad presses into something that does not give (a stall, as the real gripper's
-//! force limit would). Then every graspable object between the pads is attached rigidly to
+//! so they push an off-centre object towards the middle until both pads press into it by
+//! [`GRIP_DEPTH`] (the rubber pads' give, which is what makes the contacts carry a normal
+//! force, so friction can drag what the pads pinch), or stop when one pad presses into
+//! something that does not give (a stall, as the real gripper's force limit would). Then every graspable object between the pads is attached rigidly to
 //! the gripper until the next open: RLBench does exactly this (rlbench18.md 1.2), and it makes
 //! grasps independent of friction tuning.
 
@@ -15,10 +16,12 @@ use parry3d::shape::Cuboid;
 use rapier3d::math::Vec3;
 use rapier3d::prelude::*;
 
-/// A pad closer than this (m) to a surface touches it.
-const TOUCH: f32 = 0.001;
+/// How far (m) both pads press into what they close on before the fingers stop.
+pub const GRIP_DEPTH: f32 = 0.001;
 /// A pad pressed this far (m) into something has stalled.
-const STALL: f32 = 0.002;
+const STALL: f32 = 0.004;
+/// Contacts are looked for this far (m) outside the pads.
+const TOUCH: f32 = 0.001;
 /// Steps run after opening so released objects can drop (RLBench runs 10).
 const RELEASE_STEPS: usize = 10;
 
@@ -103,7 +106,7 @@ impl World {
             if contacts.iter().any(|&(_, depth)| depth > STALL) {
                 break CloseStop::Stalled;
             }
-            if contacts.iter().all(|&(dist, _)| dist < TOUCH) {
+            if contacts.iter().all(|&(_, depth)| depth >= GRIP_DEPTH) {
                 break CloseStop::BothTouch;
             }
         };

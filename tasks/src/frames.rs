@@ -1,0 +1,26 @@
+//! Gripper poses and object poses given in a task frame T, as the spec gives them.
+
+use harness::math::{DMat3, DPose3, DQuat, DVec3};
+
+/// A world pose for a point and rotation given in T.
+pub fn in_t(t: &DPose3, p: [f64; 3], rotation: DQuat) -> DPose3 {
+    *t * DPose3::from_parts(DVec3::from_array(p), rotation)
+}
+
+/// The gripper rotation whose approach axis (tool z) is `approach` and closing axis (tool y)
+/// is `closing`, both in T; `closing` is made perpendicular to `approach`.
+pub fn gripper_rotation(approach: DVec3, closing: DVec3) -> DQuat {
+    let z = approach.normalize();
+    let y = (closing - z * closing.dot(z)).normalize();
+    DQuat::from_mat3(&DMat3::from_cols(y.cross(z), y, z))
+}
+
+/// Top-down in T with the closing axis at `yaw` from T's x axis.
+pub fn top_down(yaw: f64) -> DQuat {
+    gripper_rotation(-DVec3::Z, DVec3::new(yaw.cos(), yaw.sin(), 0.0))
+}
+
+/// A gripper pose at `p` in T with the given rotation in T.
+pub fn grip(t: &DPose3, p: [f64; 3], rotation: DQuat) -> DPose3 {
+    in_t(t, p, rotation)
+}
