@@ -28,9 +28,11 @@ fn pick_lift_and_drop() {
         let lifted = block_bottom(&world, block);
         assert!(world.held_objects().contains(&block));
         assert!(lifted >= 0.10, "seed {seed}: block only {lifted:.3} m above the table");
-        // The gripper stopped on the block: the pads are about a block width apart.
+        // The gripper stopped on the block: the pads are a block width apart, less the few
+        // millimetres they press in.
         let gap = 2.0 * (world.robot.closed_value - world.gripper_value());
-        assert!((gap - 2.0 * BLOCK_HALF).abs() < 0.004, "seed {seed}: pads {gap:.4} m apart on a 4 cm block");
+        let width = 2.0 * BLOCK_HALF;
+        assert!(gap > width - 0.008 && gap < width + 0.001, "seed {seed}: pads {gap:.4} m apart on a 4 cm block");
 
         world.open_gripper(&mut |_| {}).unwrap();
         assert!(world.held_objects().is_empty());

@@ -101,6 +101,8 @@ const LINEAR_STEP: (f64, f64) = (0.005, 0.03);
 /// A joint moving more than this between two linear-path samples means a flip of the IK
 /// branch; the straight line is then not followable.
 const LINEAR_MAX_JUMP: f64 = 0.25;
+/// Halvings of a Cartesian step before a jump counts as a branch change (5 mm / 2^7 < 0.04 mm).
+const LINEAR_MAX_BISECTIONS: usize = 7;
 
 /// Validity of configurations against a snapshot of the world.
 struct Checker<'a> {
@@ -209,6 +211,15 @@ impl World {
         let checker = &planning;
         let valid = |q: &[f64]| checker.valid(q);
         let problem = Problem { lower: &lower, upper: &upper, valid: &valid };
+        // Goals on the home configuration's IK branch first: a path ending there leaves the
+        // arm in a posture from which the next straight-line moves stay followable.
+        let preferred: Vec<Vec<f64>> = goals.iter().filter(|g| self.robot.same_branch_as_home(g)).cloned().collect();
+        if !preferred.is_empty() && preferred.len() < goals.len() {
+            let mut branch_rng = rng.clone();
+            if let Ok(path) = planner::plan(&problem, start, &preferred, &self.config.planner, &mut branch_rng) {
+                return Ok(path);
+            }
+        }
         planner::plan(&problem, start, goals, &self.config.planner, rng).map_err(|e: PlanError| match e {
             PlanError::StartInvalid => {
                 format!("the start configuration collides: {}", checker.collision(start).unwrap_or_default())
@@ -231,34 +242,58 @@ impl World {
         let n = ((dist / LINEAR_STEP.0).max(angle / LINEAR_STEP.1).ceil() as usize).max(1);
         let planning = planning_checker(checker, start);
         let checker = &planning;
+        let lower = self.robot.arm.chain.lower(&self.robot.model);
+        let upper = self.robot.arm.chain.upper(&self.robot.model);
+        let valid = |q: &[f64]| checker.valid(q);
+        let problem = Problem { lower: &lower, upper: &upper, valid: &valid };
+        let pose_at = |t: f64| {
+            DPose3::from_parts(from.translation.lerp(target.translation, t), from.rotation.slerp(target.rotation, t))
+        };
         let mut path = vec![start.to_vec()];
         for k in 1..=n {
-            let t = k as f64 / n as f64;
-            let pose = DPose3::from_parts(
-                from.translation.lerp(target.translation, t),
-                from.rotation.slerp(target.rotation, t),
-            );
+            let (t0, t1) = ((k - 1) as f64 / n as f64, k as f64 / n as f64);
             let prev = path.last().unwrap().clone();
-            let q = self
-                .robot
-                .ik(&pose, &prev)
-                .into_iter()
-                .next()
-                .ok_or_else(|| format!("no IK solution {:.0}% along the straight line", t * 100.0))?;
-            if q.iter().zip(&prev).any(|(a, b)| (a - b).abs() > LINEAR_MAX_JUMP) {
-                return Err(format!("the straight line passes a singularity {:.0}% along", t * 100.0));
+            let steps = self.follow_line(&pose_at, t0, t1, &prev, 0).ok_or_else(|| {
+                format!(
+                    "the straight line is not followable {:.0}% along (singularity or IK branch change)",
+                    t1 * 100.0
+                )
+            })?;
+            for q in steps {
+                let last = path.last().unwrap();
+                if !planner::edge_valid(&problem, last, &q, self.config.planner.edge_resolution) {
+                    let why = checker.collision(&q).unwrap_or_else(|| "between samples".into());
+                    return Err(format!("the straight line collides {:.0}% along: {why}", t1 * 100.0));
+                }
+                path.push(q);
             }
-            let lower = self.robot.arm.chain.lower(&self.robot.model);
-            let upper = self.robot.arm.chain.upper(&self.robot.model);
-            let valid = |q: &[f64]| checker.valid(q);
-            let problem = Problem { lower: &lower, upper: &upper, valid: &valid };
-            if !planner::edge_valid(&problem, &prev, &q, self.config.planner.edge_resolution) {
-                let why = checker.collision(&q).unwrap_or_else(|| "between samples".into());
-                return Err(format!("the straight line collides {:.0}% along: {why}", t * 100.0));
-            }
-            path.push(q);
         }
         Ok(path)
+    }
+
+    /// IK solutions along the line from `t0` to `t1`, continuing from `prev`. A joint jump
+    /// above [`LINEAR_MAX_JUMP`] is bisected: near a singularity the joints move fast but
+    /// continuously and the halves' jumps shrink; a change of IK branch does not shrink.
+    fn follow_line(
+        &self,
+        pose_at: &dyn Fn(f64) -> DPose3,
+        t0: f64,
+        t1: f64,
+        prev: &[f64],
+        depth: usize,
+    ) -> Option<Vec<Vec<f64>>> {
+        let q = self.robot.ik(&pose_at(t1), prev).into_iter().next()?;
+        if q.iter().zip(prev).all(|(a, b)| (a - b).abs() <= LINEAR_MAX_JUMP) {
+            return Some(vec![q]);
+        }
+        if depth >= LINEAR_MAX_BISECTIONS {
+            return None;
+        }
+        let mid = (t0 + t1) / 2.0;
+        let mut first = self.follow_line(pose_at, t0, mid, prev, depth + 1)?;
+        let second = self.follow_line(pose_at, mid, t1, first.last().unwrap(), depth + 1)?;
+        first.extend(second);
+        Some(first)
     }
 
     /// Runs one keyframe: plan, move (calling `monitor` after every physics step; `Stop` ends

@@ -13,6 +13,9 @@ use crate::robot::Robot;
 use rapier3d::math::{Pose, Vec3};
 use rapier3d::prelude::*;
 
+/// Friction coefficient of the finger pads (rubber); rapier averages it with the other body's.
+pub const PAD_FRICTION: f32 = 1.5;
+
 /// Height of the table top (m), rlbench18.md 1.1.
 pub const TABLE_TOP: f64 = 0.752;
 
@@ -198,6 +201,10 @@ impl World {
         let mut physics = PhysicsWorld::default();
         physics.gravity = Vec3::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = config.dt as f32;
+        // rapier reuses a pair's contacts until the pair has moved 5 cm relative to each other,
+        // a drift made for metre-scale games: here a released block would go on following
+        // the finger that last touched it. Every pair is recomputed every step instead.
+        physics.integration_parameters.contact_recycling = false;
 
         let table_half = Vec3::new(0.8, 0.9, 0.02);
         let table = physics.insert_body(
@@ -243,10 +250,12 @@ impl World {
                     .pose(to_pose(&poses[l]))
                     .user_data(BodyTag::RobotLink(l).encode()),
             );
+            // Rubber finger pads grip harder than the arm's painted links.
+            let friction = if robot.finger_links.contains(&l) { PAD_FRICTION } else { 0.6 };
             for c in &link.collisions {
                 if let Some((shape, offset)) = c.geometry.to_shape() {
                     physics.insert_collider(
-                        ColliderBuilder::new(shape).position(to_pose(&c.origin) * offset).friction(1.0),
+                        ColliderBuilder::new(shape).position(to_pose(&c.origin) * offset).friction(friction),
                         Some(body),
                     );
                 }
@@ -282,7 +291,8 @@ impl World {
     pub fn add_object(&mut self, spec: ObjectSpec) -> ObjectId {
         let id = self.objects.len();
         let builder = match spec.kind {
-            BodyKind::Dynamic => RigidBodyBuilder::dynamic().ccd_enabled(true),
+            // Kinematic links do not wake sleeping bodies they touch, so objects never sleep.
+            BodyKind::Dynamic => RigidBodyBuilder::dynamic().can_sleep(false),
             BodyKind::Fixed => RigidBodyBuilder::fixed(),
         };
         let body = self.physics.insert_body(builder.pose(to_pose(&spec.pose)).user_data(BodyTag::Object(id).encode()));
@@ -364,6 +374,11 @@ impl World {
 
     pub fn statics(&self) -> &[StaticVisual] {
         &self.statics
+    }
+
+    /// A visual-only marker (RLBench's non-collidable target squares): drawn, never touched.
+    pub fn add_marker(&mut self, geometry: Geometry, pose: DPose3, rgba: [f32; 4]) {
+        self.statics.push(StaticVisual { geometry, pose, rgba });
     }
 
     pub fn is_table_collider(&self, c: ColliderHandle) -> bool {

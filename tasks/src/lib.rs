@@ -1,15 +1,29 @@
 //! RLBench tasks, one file each, built on `harness`: each builds a seeded scene, a scripted
 //! demonstration, and a success check read from simulator state.
 
+mod colors;
 mod frames;
+mod sampling;
 
+pub mod close_jar;
 pub mod open_drawer;
+pub mod place_wine_at_rack_location;
+pub mod push_buttons;
+pub mod reach_and_drag;
+pub mod stack_blocks;
 
 use harness::task::{Task, TaskError};
 
 /// Every implemented task, in RLBench's order.
 pub fn all() -> Vec<Box<dyn Task>> {
-    vec![Box::new(open_drawer::OpenDrawer)]
+    vec![
+        Box::new(open_drawer::OpenDrawer),
+        Box::new(close_jar::CloseJar),
+        Box::new(reach_and_drag::ReachAndDrag),
+        Box::new(stack_blocks::StackBlocks),
+        Box::new(place_wine_at_rack_location::PlaceWineAtRackLocation),
+        Box::new(push_buttons::PushButtons),
+    ]
 }
 
 pub fn by_name(name: &str) -> Result<Box<dyn Task>, TaskError> {

@@ -267,7 +267,7 @@ impl Renderer {
 
     /// Uploads the world's geometry unless this world's geometry is already on the GPU.
     fn ensure_scene(&mut self, world: &World) {
-        let key = (world.id(), world.objects.len());
+        let key = (world.id(), world.objects.len() + world.statics().len());
         if self.scene.as_ref().is_some_and(|s| s.key == key) {
             return;
         }

@@ -1,0 +1,154 @@
+//! Per-task regression tests: initial states are not successes, scripted demos succeed,
+//! sabotaged demos fail, and seeds reproduce episodes exactly.
+
+use harness::math::DVec3;
+use harness::task::{instantiate, MAX_KEYFRAMES};
+use harness::Keyframe;
+
+const SEEDS: u64 = 20;
+
+fn run(task: &str, seed: u64, edit: &dyn Fn(&mut Vec<Keyframe>)) -> (bool, usize, String) {
+    let t = tasks::by_name(task).unwrap();
+    let mut inst = instantiate(t.as_ref(), seed).unwrap_or_else(|e| panic!("{e}"));
+    let mut keyframes: Vec<Keyframe> = inst.demo.iter().map(|s| s.keyframe.clone()).collect();
+    edit(&mut keyframes);
+    let r = inst.run(keyframes, MAX_KEYFRAMES, &mut |_, _| {});
+    let why =
+        format!("{}\n{:?}", r.evaluation, r.reports.iter().map(|k| (k.outcome, k.detail.clone())).collect::<Vec<_>>());
+    (r.success, r.keyframes_used, why)
+}
+
+fn initial_states_are_not_successes(task: &str) {
+    for seed in 0..SEEDS {
+        let t = tasks::by_name(task).unwrap();
+        let mut inst = instantiate(t.as_ref(), seed).unwrap();
+        let e = inst.evaluate();
+        assert!(!e.success, "{task} seed {seed} starts solved:\n{e}");
+    }
+}
+
+fn demos_succeed(task: &str) {
+    let mut ok = 0;
+    let mut failures = Vec::new();
+    for seed in 0..SEEDS {
+        let (success, used, why) = run(task, seed, &|_| {});
+        assert!(used <= MAX_KEYFRAMES);
+        if success {
+            ok += 1;
+        } else {
+            failures.push(format!("seed {seed}: {why}"));
+        }
+    }
+    assert!(ok >= 19, "{task}: the scripted demo succeeded on {ok} of {SEEDS} seeds:\n{}", failures.join("\n"));
+}
+
+fn dropping_the_last_keyframe_fails(task: &str) {
+    for seed in 0..5 {
+        let (success, _, why) = run(task, seed, &|k| {
+            k.pop();
+        });
+        assert!(!success, "{task} seed {seed} succeeds without its last keyframe:\n{why}");
+    }
+}
+
+/// Moves the last `n` keyframes (the placing motion) `offset` metres sideways, so the held
+/// object is released that far from its target.
+fn releasing_off_target_fails(task: &str, n: usize, offset: DVec3) {
+    for seed in 0..5 {
+        let (success, _, why) = run(task, seed, &|k| {
+            let len = k.len();
+            for kf in &mut k[len - n..] {
+                kf.pose.translation += offset;
+            }
+        });
+        assert!(
+            !success,
+            "{task} seed {seed} succeeds with the object released {:.0} cm off:\n{why}",
+            offset.length() * 100.0
+        );
+    }
+}
+
+fn same_seed_same_episode(task: &str) {
+    let final_state = || {
+        let t = tasks::by_name(task).unwrap();
+        let mut inst = instantiate(t.as_ref(), 3).unwrap();
+        inst.run_demo(&mut |_, _| {});
+        let poses: Vec<_> = (0..inst.world.objects.len())
+            .map(|o| {
+                let p = inst.world.object_pose(o);
+                (p.translation.to_array(), p.rotation.to_array())
+            })
+            .collect();
+        (poses, inst.world.arm_q().to_vec(), inst.world.steps())
+    };
+    assert_eq!(final_state(), final_state());
+}
+
+macro_rules! task_tests {
+    ($module:ident, $name:literal, $($extra:tt)*) => {
+        mod $module {
+            #[test]
+            fn initial_states_are_not_successes() {
+                super::initial_states_are_not_successes($name);
+            }
+            #[test]
+            fn scripted_demo_succeeds_on_19_of_20_seeds() {
+                super::demos_succeed($name);
+            }
+            #[test]
+            fn dropping_the_last_keyframe_fails() {
+                super::dropping_the_last_keyframe_fails($name);
+            }
+            #[test]
+            fn the_same_seed_gives_the_same_episode() {
+                super::same_seed_same_episode($name);
+            }
+            $($extra)*
+        }
+    };
+}
+
+task_tests!(open_drawer, "open_drawer",);
+task_tests!(push_buttons, "push_buttons",);
+task_tests!(reach_and_drag, "reach_and_drag",);
+// RLBench's success volumes for the lid and the bottle are lenient (rlbench18.md 3): a lid
+// released 5 cm off still lies across the rim box, and a bottle 5 cm off still touches the
+// 2 cm slot cylinder, so both count as placed there too. Those two are moved 8 cm instead.
+task_tests!(
+    close_jar,
+    "close_jar",
+    #[test]
+    fn releasing_the_lid_8cm_off_fails() {
+        super::releasing_off_target_fails("close_jar", 2, harness::math::DVec3::X * 0.08);
+    }
+);
+task_tests!(
+    stack_blocks,
+    "stack_blocks",
+    #[test]
+    fn releasing_the_block_5cm_off_fails() {
+        super::releasing_off_target_fails("stack_blocks", 2, harness::math::DVec3::X * 0.05);
+    }
+);
+task_tests!(
+    place_wine_at_rack_location,
+    "place_wine_at_rack_location",
+    #[test]
+    fn releasing_the_bottle_8cm_off_fails() {
+        super::releasing_off_target_fails("place_wine_at_rack_location", 3, harness::math::DVec3::X * 0.08);
+    }
+);
+
+#[test]
+fn every_task_is_listed_with_a_description() {
+    let names: Vec<&str> = tasks::all().iter().map(|t| t.name()).collect();
+    for expected in
+        ["open_drawer", "push_buttons", "stack_blocks", "place_wine_at_rack_location", "reach_and_drag", "close_jar"]
+    {
+        assert!(names.contains(&expected), "{expected} missing from {names:?}");
+    }
+    assert!(tasks::all().iter().all(|t| !t.description().is_empty()));
+    let err = tasks::by_name("no_such_task").err().unwrap().to_string();
+    assert!(err.contains("unknown task \"no_such_task\"") && err.contains("open_drawer"), "{err}");
+}
