@@ -265,10 +265,10 @@ fn pick_demo(seed: u64) -> Result<ExitCode> {
 }
 
 fn render(task: Option<String>, seed: u64, size: u32, out: PathBuf) -> Result<ExitCode> {
-    if let Some(name) = task {
-        bail!("unknown task \"{name}\": no tasks are implemented yet (omit --task for the built-in scene)");
-    }
-    let world = scenarios::render_scene(seed)?;
+    let world = match task {
+        Some(name) => harness::task::instantiate(tasks::by_name(&name)?.as_ref(), seed)?.world,
+        None => scenarios::render_scene(seed)?,
+    };
     let cameras = harness::camera::rlbench_cameras(size, size);
     let t = Instant::now();
     let mut renderer = harness::render::Renderer::new(size, size, cameras.len() as u32)?;

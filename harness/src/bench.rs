@@ -114,24 +114,21 @@ pub fn world_benchmarks(
         world.add_object(ObjectSpec::cuboid(&format!("box_{i}"), DVec3::splat(0.02), pose, 0.05, [0.2, 0.5, 0.8, 1.0]));
     }
     world.settle(240).ok();
-    for (label, keep_awake) in [("resting, bodies may sleep", false), ("all kept awake", true)] {
-        let n = 2400;
-        let t = Instant::now();
-        for _ in 0..n {
-            if keep_awake {
-                for o in &world.objects {
-                    world.physics.bodies[o.body].wake_up(true);
-                }
-            }
-            world.step().ok();
-        }
-        let per = t.elapsed().as_secs_f64() / n as f64;
-        rows.push(BenchRow {
-            name: format!("physics step, 20 boxes, {label}"),
-            value: format!("{:.1} us", per * 1e6),
-            detail: format!("dt 1/{:.0} s, {:.0} steps/s, robot links kinematic", 1.0 / world.config.dt, 1.0 / per),
-        });
+    let n = 2400;
+    let t = Instant::now();
+    for _ in 0..n {
+        world.step().ok();
     }
+    let per = t.elapsed().as_secs_f64() / n as f64;
+    rows.push(BenchRow {
+        name: "physics step, 20 boxes resting on the table".into(),
+        value: format!("{:.1} us", per * 1e6),
+        detail: format!(
+            "dt 1/{:.0} s, {:.0} steps/s, objects never sleep, robot links kinematic",
+            1.0 / world.config.dt,
+            1.0 / per
+        ),
+    });
     Ok(rows)
 }
 
