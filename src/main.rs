@@ -77,6 +77,11 @@ enum BenchWhat {
         #[arg(long, default_value_t = 100)]
         frames: usize,
     },
+    /// Scripted-demo success and wall time per task over seeds 0..N.
+    Tasks {
+        #[arg(long, default_value_t = 100)]
+        seeds: u64,
+    },
     /// IK, collision checks, planning and physics stepping.
     World {
         /// Planning problems (seeds) to time.
@@ -112,6 +117,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             print!("{}", harness::bench::format_table(&rows));
             Ok(ExitCode::SUCCESS)
         }
+        Command::Bench { what: BenchWhat::Tasks { seeds } } => bench_tasks(seeds),
         Command::Bench { what: BenchWhat::World { plans } } => {
             let rows = harness::bench::world_benchmarks(plans.max(1), &mut |stage| eprintln!("running: {stage}"))?;
             print!("{}", harness::bench::format_table(&rows));
@@ -333,4 +339,35 @@ fn run_demo(name: &str, seed: u64) -> Result<ExitCode> {
     );
     println!("{}", result.evaluation);
     Ok(if result.success { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+fn bench_tasks(seeds: u64) -> Result<ExitCode> {
+    let mut rows = Vec::new();
+    for task in tasks::all() {
+        let (mut ok, mut wall, mut keyframes, mut failed) = (0usize, 0.0f64, 0usize, Vec::new());
+        for seed in 0..seeds {
+            let t = Instant::now();
+            let mut inst = harness::task::instantiate(task.as_ref(), seed)?;
+            let r = inst.run_demo(&mut |_, _| {});
+            wall += t.elapsed().as_secs_f64();
+            keyframes += r.keyframes_used;
+            if r.success {
+                ok += 1;
+            } else {
+                failed.push(seed.to_string());
+            }
+        }
+        eprintln!("{}: {ok}/{seeds}", task.name());
+        rows.push(harness::bench::BenchRow {
+            name: task.name().to_string(),
+            value: format!("{ok}/{seeds}, {:.1} ms/demo", wall / seeds as f64 * 1e3),
+            detail: format!(
+                "{:.1} keyframes per demo; failed seeds: {}",
+                keyframes as f64 / seeds as f64,
+                if failed.is_empty() { "none".to_string() } else { failed.join(" ") }
+            ),
+        });
+    }
+    print!("{}", harness::bench::format_table(&rows));
+    Ok(ExitCode::SUCCESS)
 }
