@@ -61,6 +61,25 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Record scripted demonstrations as MCAP files (one per successful episode).
+    Demos {
+        #[arg(long)]
+        task: String,
+        #[arg(long, default_value_t = 10)]
+        episodes: u64,
+        /// Base seed; episode i of a split gets a seed derived from it, the split and i.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value = "train")]
+        split: String,
+        #[arg(long)]
+        out: PathBuf,
+        /// A dense frame every this many physics steps while the arm moves (240 Hz physics).
+        #[arg(long, default_value_t = 24)]
+        dense_every: usize,
+        #[arg(long, default_value_t = 128)]
+        size: u32,
+    },
     /// Benchmarks, printed as a table.
     Bench {
         #[command(subcommand)]
@@ -112,6 +131,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::RunDemo { task, seed } => run_demo(&task, seed),
+        Command::Demos { task, episodes, seed, split, out, dense_every, size } => {
+            demos(&task, episodes, seed, &split, &out, dense_every, size)
+        }
         Command::Bench { what: BenchWhat::Render { size, frames } } => {
             let rows = harness::bench::render_benchmarks(size, frames.max(1)).map_err(|e| anyhow::anyhow!("{e}"))?;
             print!("{}", harness::bench::format_table(&rows));
@@ -370,4 +392,107 @@ fn bench_tasks(seeds: u64) -> Result<ExitCode> {
     }
     print!("{}", harness::bench::format_table(&rows));
     Ok(ExitCode::SUCCESS)
+}
+
+/// The commit this program was built from, if the source tree is a git checkout.
+fn git_commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".to_string())
+}
+
+fn demos(
+    name: &str,
+    episodes: u64,
+    seed: u64,
+    split: &str,
+    out: &std::path::Path,
+    dense_every: usize,
+    size: u32,
+) -> Result<ExitCode> {
+    use harness::demo::{record_episode, write_mcap, DemoConfig, Split};
+    use rayon::prelude::*;
+    let task = tasks::by_name(name)?;
+    let split = Split::parse(split).with_context(|| format!("--split must be train or test, not \"{split}\""))?;
+    if dense_every == 0 || size == 0 {
+        bail!("--dense-every and --size must be positive");
+    }
+    let dir = out.join(name);
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    // Leftovers of an interrupted run are never complete files.
+    for entry in std::fs::read_dir(&dir)?.flatten() {
+        if entry.path().to_string_lossy().ends_with(".partial") {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+    let config = DemoConfig { image_size: size, dense_every };
+    let commit = git_commit();
+    let jobs: Vec<(u64, u64, PathBuf)> = (0..episodes)
+        .map(|i| {
+            let s = split.episode_seed(seed, i);
+            (i, s, dir.join(format!("{}_{:04}_seed_{s}.mcap", split.name(), i)))
+        })
+        .collect();
+    let (existing, pending): (Vec<_>, Vec<_>) = jobs.into_iter().partition(|(_, _, p)| p.exists());
+    let bar = indicatif::ProgressBar::new(pending.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {pos}/{len} episodes, {elapsed_precise} elapsed, eta {eta}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(name.to_string());
+    thread_local! {
+        static RENDERER: std::cell::RefCell<Option<harness::render::Renderer>> = const { std::cell::RefCell::new(None) };
+    }
+    let t = Instant::now();
+    let results: Vec<(u64, u64, Result<u64, String>)> = pending
+        .par_iter()
+        .map(|(i, s, path)| {
+            let r = RENDERER.with(|cell| -> Result<u64, String> {
+                let mut slot = cell.borrow_mut();
+                if slot.is_none() {
+                    *slot = Some(harness::render::Renderer::new(size, size, 4).map_err(|e| e.to_string())?);
+                }
+                let renderer = slot.as_mut().expect("renderer just made");
+                let ep = record_episode(task.as_ref(), *s, split, &config, renderer).map_err(|e| e.to_string())?;
+                if !ep.success {
+                    return Err(ep.failure.unwrap_or_else(|| "failed".into()));
+                }
+                write_mcap(&ep, &commit, path).map_err(|e| format!("writing {}: {e}", path.display()))
+            });
+            bar.inc(1);
+            (*i, *s, r)
+        })
+        .collect();
+    bar.finish_and_clear();
+    let wall = t.elapsed().as_secs_f64();
+    let written: Vec<u64> = results.iter().filter_map(|r| r.2.as_ref().ok().copied()).collect();
+    let failed: Vec<_> = results.iter().filter(|r| r.2.is_err()).collect();
+    let mb: f64 = written.iter().sum::<u64>() as f64 / 1e6;
+    println!(
+        "{name} ({} split, base seed {seed}): {} written, {} already there, {} failed; {:.1} MB, {:.2} MB per demo; {:.1} s, {:.1} demos/min",
+        split.name(),
+        written.len(),
+        existing.len(),
+        failed.len(),
+        mb,
+        mb / written.len().max(1) as f64,
+        wall,
+        results.len() as f64 / wall.max(1e-9) * 60.0
+    );
+    for (i, s, r) in &failed {
+        println!(
+            "  episode {i} (seed {s}) failed: {}",
+            r.as_ref().err().map(|e| e.lines().next().unwrap_or("")).unwrap_or("")
+        );
+    }
+    println!("files in {}", dir.display());
+    Ok(if written.len() + existing.len() > 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod camera;
 pub mod collision;
 pub mod conditions;
+pub mod demo;
 pub mod error;
 pub mod execute;
 pub mod geometry;

@@ -212,18 +212,33 @@ impl TaskInstance {
         limit: usize,
         on_keyframe: &mut dyn FnMut(usize, &KeyframeReport),
     ) -> EpisodeResult {
+        self.run_with(keyframes, limit, true, &mut |_| {}, on_keyframe)
+    }
+
+    /// [`TaskInstance::run`] with a hook on every physics step, and the choice to go on after
+    /// success (demo recording plays the whole script; success then means it was reached at
+    /// some check).
+    pub fn run_with(
+        &mut self,
+        keyframes: impl IntoIterator<Item = Keyframe>,
+        limit: usize,
+        stop_at_success: bool,
+        on_step: &mut dyn FnMut(&World),
+        on_keyframe: &mut dyn FnMut(usize, &KeyframeReport),
+    ) -> EpisodeResult {
         let mut reports = Vec::new();
         let mut evaluation = self.evaluate();
+        let mut reached = evaluation.success;
         let mut failure = None;
-        if !evaluation.success {
+        if !(reached && stop_at_success) {
             for (i, kf) in keyframes.into_iter().take(limit).enumerate() {
                 let Self { world, checks, .. } = self;
-                let mut succeeded = false;
                 let report = world.execute_keyframe(&kf, &mut |w| {
-                    if !succeeded && evaluate(checks, w).success {
-                        succeeded = true;
+                    on_step(w);
+                    if evaluate(checks, w).success {
+                        reached = true;
                     }
-                    if succeeded {
+                    if reached && stop_at_success {
                         StepControl::Stop
                     } else {
                         StepControl::Continue
@@ -233,8 +248,8 @@ impl TaskInstance {
                 let failed = report.outcome.is_failure().then_some(report.outcome);
                 reports.push(report);
                 evaluation = self.evaluate();
-                if evaluation.success || succeeded {
-                    evaluation.success = true;
+                reached |= evaluation.success;
+                if reached && stop_at_success {
                     break;
                 }
                 if failed.is_some() {
@@ -243,7 +258,8 @@ impl TaskInstance {
                 }
             }
         }
-        EpisodeResult { success: evaluation.success, keyframes_used: reports.len(), reports, evaluation, failure }
+        evaluation.success = reached;
+        EpisodeResult { success: reached, keyframes_used: reports.len(), reports, evaluation, failure }
     }
 
     /// Runs the scripted demonstration.
