@@ -79,3 +79,38 @@ fn pick_demo_succeeds() {
     assert_eq!(code, 0, "{out}\n{err}");
     assert!(out.contains("grasped block") && out.trim_end().ends_with("result: SUCCESS"), "{out}");
 }
+
+#[test]
+fn demos_skip_what_exists_and_clean_partial_files() {
+    let out = std::env::temp_dir().join(format!("kt-cli-demos-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let args = [
+        "demos",
+        "--task",
+        "push_buttons",
+        "--episodes",
+        "2",
+        "--split",
+        "test",
+        "--seed",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let (code, first, err) = kt(&args);
+    assert_eq!(code, 0, "{first}\n{err}");
+    assert!(first.contains("2 written, 0 already there, 0 failed"), "{first}");
+    let dir = out.join("push_buttons");
+    std::fs::write(dir.join("test_0009_seed_1.mcap.partial"), b"interrupted").unwrap();
+    let (code, second, _) = kt(&args);
+    assert_eq!(code, 0);
+    assert!(second.contains("0 written, 2 already there"), "{second}");
+    let names: Vec<String> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    assert!(names.iter().all(|n| n.starts_with("test_") && n.ends_with(".mcap")));
+    let (code, _, err) =
+        kt(&["demos", "--task", "push_buttons", "--split", "validation", "--out", out.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--split must be train or test"), "{err}");
+}
