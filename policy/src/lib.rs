@@ -1,1 +1,14 @@
-//! The Coarse-to-Fine 3D Keyframe Transporter. Not implemented yet.
+//! The Coarse-to-Fine 3D Keyframe Transporter (policy.md): key and query 3D U-Nets, an
+//! in-hand crop in the gripper frame with a self-supervised mask, lifted cross-correlation over
+//! translations x HEALPix rotations refined coarse to fine, and an open / ignore-collision head.
+
+pub mod config;
+pub mod model;
+pub mod nets;
+pub mod sampling;
+pub mod so3_grid;
+pub mod train;
+
+pub use config::KeyframeTransporterConfig;
+pub use model::{Choice, Geometry, KeyframeTransporter, Label};
+pub use train::{synthetic_sample, StepStats, TrainSample, Transporter};

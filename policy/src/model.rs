@@ -1,0 +1,294 @@
+//! The Keyframe Transporter: key and query U-Nets, coarse-to-fine lifted cross-correlation
+//! over translations x HEALPix rotations, and the open / ignore-collision head.
+
+use crate::config::KeyframeTransporterConfig;
+use crate::nets::UNet3d;
+use crate::sampling::{rotation_table, SampleTable};
+use crate::so3_grid::So3Grid;
+use burn::module::Module;
+use burn::nn::{Linear, LinearConfig};
+use burn::tensor::activation::{log_softmax, relu, sigmoid};
+use burn::tensor::module::conv3d;
+use burn::tensor::ops::ConvOptions;
+use burn::tensor::{Device, Int, Tensor, TensorData};
+
+/// Translation candidates per axis at finer levels: the children of the parent's 3^3
+/// neighbourhood (policy.md section c, option B).
+pub const WINDOW: usize = 6;
+
+#[derive(Module, Debug)]
+pub struct KeyframeTransporter {
+    key: UNet3d,
+    query: UNet3d,
+    head1: Linear,
+    head2: Linear,
+    head3: Linear,
+}
+
+/// Rotation grids, candidate lists and sampling tables: fixed by the config, not learned.
+pub struct Geometry {
+    pub config: KeyframeTransporterConfig,
+    pub grids: Vec<So3Grid>,
+    /// children[l][r]: rotations of level l + 1 near rotation r of level l.
+    pub children: Vec<Vec<Vec<u32>>>,
+    /// Level 0: every rotation of its grid applied to the level-0 query kernel.
+    pub level0_table: SampleTable,
+}
+
+impl Geometry {
+    pub fn new(config: &KeyframeTransporterConfig) -> Self {
+        let grids: Vec<So3Grid> =
+            (0..config.levels).map(|l| So3Grid::new(config.rotation_recursion + l as u8)).collect();
+        let children =
+            (0..config.levels.saturating_sub(1)).map(|l| grids[l].children_within_spacing(&grids[l + 1])).collect();
+        let level0_table = rotation_table(&grids[0].rotations, config.kernel_res(0));
+        Self { config: config.clone(), grids, children, level0_table }
+    }
+}
+
+/// A level's choice: translation cell (at that level's resolution) and rotation index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Choice {
+    pub cell: [usize; 3],
+    pub rotation: usize,
+}
+
+/// A training label: the choice at every level, and the discrete open / collide targets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Label {
+    pub levels: Vec<Choice>,
+    pub open: bool,
+    pub ignore_collisions: bool,
+}
+
+/// One level's scores over its candidates, and where each candidate points.
+pub struct LevelScores {
+    /// Log-probabilities over the candidates, shape [n].
+    pub log_probs: Tensor<1>,
+    pub candidates: Vec<Choice>,
+}
+
+impl LevelScores {
+    pub fn argmax(&self) -> Choice {
+        let i = self.log_probs.clone().argmax(0).into_scalar::<i64>() as usize;
+        self.candidates[i]
+    }
+    pub fn index_of(&self, c: &Choice) -> Option<usize> {
+        self.candidates.iter().position(|x| x == c)
+    }
+}
+
+pub struct Output {
+    pub levels: Vec<LevelScores>,
+    /// Log-probabilities of [closed, open] and [respect, ignore] collisions.
+    pub open: Tensor<1>,
+    pub collide: Tensor<1>,
+    /// Mask logits over the in-hand crop, [crop^3], when the mask is used.
+    pub mask_logits: Option<Tensor<1>>,
+}
+
+fn int_tensor(values: Vec<i64>, device: &Device) -> Tensor<1, Int> {
+    let n = values.len();
+    Tensor::from_data(TensorData::new(values, [n]), device)
+}
+
+fn float_tensor<const D: usize>(values: Vec<f32>, shape: [usize; D], device: &Device) -> Tensor<D> {
+    Tensor::from_data(TensorData::new(values, shape), device)
+}
+
+/// Copies of a [C, k, k, k] feature grid rotated by each rotation of `table`, as conv
+/// weights [J, C, k, k, k]. Eight gathers times trilinear weights, so gradients flow.
+pub fn rotate_kernels(q: Tensor<4>, table: &SampleTable, device: &Device) -> Tensor<5> {
+    let [c, k, _, _] = q.dims();
+    let n = k * k * k;
+    let j = table.indices.len() / n;
+    let flat = Tensor::cat(vec![q.reshape([c, n]), Tensor::zeros([c, 1], device)], 1);
+    let mut acc: Option<Tensor<2>> = None;
+    for corner in 0..8 {
+        let idx = int_tensor(table.indices.iter().map(|i| i[corner] as i64).collect(), device);
+        let w = float_tensor(table.weights.iter().map(|w| w[corner]).collect(), [1, j * n], device);
+        let term = flat.clone().select(1, idx) * w;
+        acc = Some(match acc {
+            None => term,
+            Some(a) => a + term,
+        });
+    }
+    acc.expect("eight corners").reshape([c, j, k, k, k]).swap_dims(0, 1)
+}
+
+/// Level-0 scores: every rotated kernel correlated with the whole key grid (one conv3d whose
+/// output channels are the rotations). Logit index = rotation * T^3 + cell.
+pub fn correlate_dense(key: Tensor<4>, kernels: Tensor<5>) -> Tensor<1> {
+    let [_, _, k, _, _] = kernels.dims();
+    let p = k / 2;
+    let out = conv3d(key.unsqueeze::<5>(), kernels, None, ConvOptions::new([1, 1, 1], [p, p, p], [1, 1, 1], 1));
+    let n = out.dims().iter().product::<usize>();
+    out.reshape([n])
+}
+
+/// Finer-level scores: `kernels` correlated with the cells `start .. start + WINDOW` of `key`
+/// (per axis; may reach past the grid, where the key is zero). Logit index =
+/// rotation * WINDOW^3 + window cell.
+pub fn correlate_window(key: Tensor<4>, kernels: Tensor<5>, start: [i64; 3]) -> Tensor<1> {
+    let [c, t, _, _] = key.dims();
+    let [_, _, k, _, _] = kernels.dims();
+    let h = (k / 2) as i64;
+    let pad = (h + 2) as usize;
+    let device = key.device();
+    let padded = Tensor::zeros([c, t + 2 * pad, t + 2 * pad, t + 2 * pad], &device)
+        .slice_assign([0..c, pad..pad + t, pad..pad + t, pad..pad + t], key);
+    let span = WINDOW + k - 1;
+    let r = |a: usize| {
+        let s = (start[a] - h + pad as i64) as usize;
+        s..s + span
+    };
+    let region = padded.slice([0..c, r(0), r(1), r(2)]);
+    let out = conv3d(region.unsqueeze::<5>(), kernels, None, ConvOptions::new([1, 1, 1], [0, 0, 0], [1, 1, 1], 1));
+    let n = out.dims().iter().product::<usize>();
+    out.reshape([n])
+}
+
+/// Average of `m` ([1, n, n, n]) over the 3x3x3 cells around each stride-2 cell, the same
+/// geometry as the U-Net's downsampling (33 -> 17 -> 9).
+fn pool_mask(m: Tensor<4>, device: &Device) -> Tensor<4> {
+    let w: Tensor<5> = Tensor::ones([1, 1, 3, 3, 3], device) / 27.0;
+    conv3d(m.unsqueeze::<5>(), w, None, ConvOptions::new([2, 2, 2], [1, 1, 1], [1, 1, 1], 1)).squeeze_dim::<4>(0)
+}
+
+impl KeyframeTransporter {
+    pub fn new(config: &KeyframeTransporterConfig, device: &Device) -> Self {
+        let levels = config.levels;
+        let taps: Vec<usize> = (0..levels).map(|l| levels - 1 - l).collect();
+        let c = config.features;
+        Self {
+            key: UNet3d::new(config.in_channels, &config.unet_channels, config.scene_res, c, &taps, false, device),
+            query: UNet3d::new(
+                config.in_channels,
+                &config.unet_channels,
+                config.crop_res,
+                c,
+                &taps,
+                config.use_mask,
+                device,
+            ),
+            head1: LinearConfig::new(2 * c, config.head_hidden).init(device),
+            head2: LinearConfig::new(config.head_hidden, config.head_hidden).init(device),
+            head3: LinearConfig::new(config.head_hidden, 4).init(device),
+        }
+    }
+
+    /// Key features per level [C, T, T, T], query features per level [C, k, k, k] (already
+    /// multiplied by the mask), and the mask logits.
+    pub fn features(
+        &self,
+        geo: &Geometry,
+        scene: Tensor<4>,
+        crop: Tensor<4>,
+    ) -> (Vec<Tensor<4>>, Vec<Tensor<4>>, Option<Tensor<1>>) {
+        let cfg = &geo.config;
+        let device = scene.device();
+        let (keys, _) = self.key.forward(scene.unsqueeze::<5>());
+        let (mut queries, mask) = self.query.forward(crop.unsqueeze::<5>());
+        let mask_logits = mask.map(|m| {
+            let n = m.dims().iter().product::<usize>();
+            m.reshape([n])
+        });
+        if let Some(m) = &mask_logits {
+            // Multiply each level's query features by the mask, pooled to that level's size.
+            let q = cfg.crop_res;
+            let mut pooled = sigmoid(m.clone()).reshape([1, q, q, q]);
+            for l in (0..cfg.levels).rev() {
+                let [b, ch, k, _, _] = queries[l].dims();
+                let p = pooled.clone().reshape([1, 1, k, k, k]);
+                queries[l] = queries[l].clone() * p.expand([b, ch, k, k, k]);
+                if l > 0 {
+                    pooled = pool_mask(pooled, &device);
+                }
+            }
+        }
+        let keys = keys.into_iter().map(|k| k.squeeze_dim::<4>(0)).collect();
+        let queries = queries.into_iter().map(|q| q.squeeze_dim::<4>(0)).collect();
+        (keys, queries, mask_logits)
+    }
+
+    /// Scores one sample. `scene` is [in_channels, S, S, S], `crop` [in_channels, Q, Q, Q].
+    /// With `teacher` the finer levels are built around the label's parents (training);
+    /// without, around the previous level's argmax (inference).
+    pub fn forward(&self, geo: &Geometry, scene: Tensor<4>, crop: Tensor<4>, teacher: Option<&Label>) -> Output {
+        let cfg = &geo.config;
+        let device = scene.device();
+        let (keys, queries, mask_logits) = self.features(geo, scene, crop);
+        let mut levels = Vec::with_capacity(cfg.levels);
+        let mut parent: Option<Choice> = None;
+        for l in 0..cfg.levels {
+            let key = keys[l].clone();
+            let query = queries[l].clone();
+            let t = cfg.translation_res(l);
+            let scores = match parent {
+                None => {
+                    let kernels = rotate_kernels(query, &geo.level0_table, &device);
+                    let logits = correlate_dense(key, kernels);
+                    let j = geo.grids[0].len();
+                    let mut candidates = Vec::with_capacity(j * t * t * t);
+                    for r in 0..j {
+                        for x in 0..t {
+                            for y in 0..t {
+                                for z in 0..t {
+                                    candidates.push(Choice { cell: [x, y, z], rotation: r });
+                                }
+                            }
+                        }
+                    }
+                    LevelScores { log_probs: log_softmax(logits, 0), candidates }
+                }
+                Some(p) => {
+                    let rotations: Vec<u32> = geo.children[l - 1][p.rotation].clone();
+                    let quats: Vec<_> = rotations.iter().map(|&r| geo.grids[l].rotations[r as usize]).collect();
+                    let table = rotation_table(&quats, cfg.kernel_res(l));
+                    let kernels = rotate_kernels(query, &table, &device);
+                    let start = p.cell.map(|c| 2 * c as i64 - 2);
+                    let logits = correlate_window(key, kernels, start);
+                    let mut candidates = Vec::with_capacity(rotations.len() * WINDOW.pow(3));
+                    let mut outside = Vec::with_capacity(rotations.len() * WINDOW.pow(3));
+                    for &r in &rotations {
+                        for dx in 0..WINDOW {
+                            for dy in 0..WINDOW {
+                                for dz in 0..WINDOW {
+                                    let cell = [start[0] + dx as i64, start[1] + dy as i64, start[2] + dz as i64];
+                                    let inside = cell.iter().all(|&c| c >= 0 && (c as usize) < t);
+                                    outside.push(if inside { 0.0f32 } else { -1e9 });
+                                    candidates.push(Choice {
+                                        cell: cell.map(|c| c.clamp(0, t as i64 - 1) as usize),
+                                        rotation: r as usize,
+                                    });
+                                }
+                            }
+                        }
+                    }
+                    let n = outside.len();
+                    let logits = logits + float_tensor(outside, [n], &device);
+                    LevelScores { log_probs: log_softmax(logits, 0), candidates }
+                }
+            };
+            parent = Some(match teacher {
+                Some(label) => label.levels[l],
+                None => scores.argmax(),
+            });
+            levels.push(scores);
+        }
+        // Head: the global max of the finest key features and the feature at the chosen cell.
+        let finest = keys[cfg.levels - 1].clone();
+        let [c, t, _, _] = finest.dims();
+        let chosen = parent.expect("at least one level").cell;
+        let global = finest.clone().reshape([c, t * t * t]).max_dim(1).reshape([1, c]);
+        let local = finest
+            .slice([0..c, chosen[0]..chosen[0] + 1, chosen[1]..chosen[1] + 1, chosen[2]..chosen[2] + 1])
+            .reshape([1, c]);
+        let h = relu(self.head1.forward(Tensor::cat(vec![global, local], 1)));
+        let h = relu(self.head2.forward(h));
+        let out = self.head3.forward(h).reshape([4]);
+        let open = log_softmax(out.clone().slice([0..2]), 0);
+        let collide = log_softmax(out.slice([2..4]), 0);
+        Output { levels, open, collide, mask_logits }
+    }
+}

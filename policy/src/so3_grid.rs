@@ -1,0 +1,184 @@
+//! HEALPix SO(3) grids (policy.md section d) and the lists linking consecutive levels.
+//!
+//! Recursion level r: the 12 * 4^r NESTED HEALPix pixels of depth r give the approach
+//! direction, 6 * 2^r cell-centred rolls give the rotation about it; R = Rz(phi) Ry(theta)
+//! Rz(psi). That is 72 * 8^r rotations, about 60 / 2^r degrees apart. Rotation (p, k) has index
+//! p * 6 * 2^r + k.
+//!
+//! Nested index children are not always close to their parent near the poles, so the finer
+//! candidates of a coarse rotation are all finer rotations within one coarse spacing of it: that
+//! set always holds the nearest fine rotation of anything whose nearest coarse rotation it is.
+
+use std::f64::consts::PI;
+
+/// A unit quaternion [x, y, z, w].
+pub type Quat = [f64; 4];
+
+pub fn quat_mul(a: Quat, b: Quat) -> Quat {
+    let [ax, ay, az, aw] = a;
+    let [bx, by, bz, bw] = b;
+    [
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ]
+}
+
+pub fn quat_conj(q: Quat) -> Quat {
+    [-q[0], -q[1], -q[2], q[3]]
+}
+
+fn axis_angle(axis: [f64; 3], angle: f64) -> Quat {
+    let (s, c) = (angle / 2.0).sin_cos();
+    [axis[0] * s, axis[1] * s, axis[2] * s, c]
+}
+
+/// Angle (rad) of the rotation between two unit quaternions.
+pub fn angle_between(a: Quat, b: Quat) -> f64 {
+    let d = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]).abs().min(1.0);
+    2.0 * d.acos()
+}
+
+/// Rotation matrix, row-major.
+pub fn quat_to_matrix(q: Quat) -> [[f64; 3]; 3] {
+    let [x, y, z, w] = q;
+    [
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+    ]
+}
+
+/// The rotations of HEALPix recursion level `r`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct So3Grid {
+    pub recursion: u8,
+    pub rotations: Vec<Quat>,
+}
+
+impl So3Grid {
+    pub fn new(recursion: u8) -> Self {
+        let nside = 1u64 << recursion;
+        let rolls = 6 * nside;
+        let pixels = cdshealpix::nested::n_hash(recursion);
+        let mut rotations = Vec::with_capacity((pixels * rolls) as usize);
+        for p in 0..pixels {
+            let (lon, lat) = cdshealpix::nested::center(recursion, p);
+            let theta = PI / 2.0 - lat;
+            let swing = quat_mul(axis_angle([0.0, 0.0, 1.0], lon), axis_angle([0.0, 1.0, 0.0], theta));
+            for k in 0..rolls {
+                let psi = (k as f64 + 0.5) * 2.0 * PI / rolls as f64;
+                rotations.push(quat_mul(swing, axis_angle([0.0, 0.0, 1.0], psi)));
+            }
+        }
+        Self { recursion, rotations }
+    }
+
+    pub fn len(&self) -> usize {
+        self.rotations.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rotations.is_empty()
+    }
+
+    /// Nominal spacing (rad): 60 degrees halved per recursion level.
+    pub fn spacing(&self) -> f64 {
+        PI / 3.0 / (1u64 << self.recursion) as f64
+    }
+
+    /// The grid rotation closest to `q` (the training label).
+    pub fn nearest(&self, q: Quat) -> usize {
+        let mut best = (0, f64::NEG_INFINITY);
+        for (i, r) in self.rotations.iter().enumerate() {
+            let d = (r[0] * q[0] + r[1] * q[1] + r[2] * q[2] + r[3] * q[3]).abs();
+            if d > best.1 {
+                best = (i, d);
+            }
+        }
+        best.0
+    }
+
+    /// For every rotation of `self`, the indices of `finer`'s rotations within one spacing of
+    /// `self`.
+    pub fn children_within_spacing(&self, finer: &So3Grid) -> Vec<Vec<u32>> {
+        let cos_half = (self.spacing() / 2.0).cos();
+        self.rotations
+            .iter()
+            .map(|c| {
+                finer
+                    .rotations
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, f)| (c[0] * f[0] + c[1] * f[1] + c[2] * f[2] + c[3] * f[3]).abs() >= cos_half)
+                    .map(|(i, _)| i as u32)
+                    .collect()
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_and_unit_quaternions() {
+        for (r, n) in [(0u8, 72usize), (1, 576), (2, 4608)] {
+            let g = So3Grid::new(r);
+            assert_eq!(g.len(), n);
+            for q in &g.rotations {
+                let norm = (q.iter().map(|v| v * v).sum::<f64>()).sqrt();
+                assert!((norm - 1.0).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn measured_spacing_halves_per_level() {
+        for r in [0u8, 1] {
+            let g = So3Grid::new(r);
+            let mut nn: Vec<f64> = g
+                .rotations
+                .iter()
+                .enumerate()
+                .map(|(i, a)| {
+                    g.rotations
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, _)| *j != i)
+                        .map(|(_, b)| angle_between(*a, *b))
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .collect();
+            nn.sort_by(f64::total_cmp);
+            let median = nn[nn.len() / 2].to_degrees();
+            let nominal = g.spacing().to_degrees();
+            // The spec measured 29.7 deg median at recursion 1 (30 nominal).
+            assert!(
+                median > 0.85 * nominal && median < 1.05 * nominal,
+                "rec {r}: median spacing {median:.1} deg, nominal {nominal:.1}"
+            );
+            assert!(nn[0] > 0.2 * g.spacing(), "rec {r}: two rotations nearly coincide");
+        }
+    }
+
+    #[test]
+    fn every_fine_rotation_is_a_candidate_of_its_nearest_coarse_rotation() {
+        for r in [0u8, 1] {
+            let coarse = So3Grid::new(r);
+            let fine = So3Grid::new(r + 1);
+            let lists = coarse.children_within_spacing(&fine);
+            for (i, f) in fine.rotations.iter().enumerate() {
+                let c = coarse.nearest(*f);
+                assert!(
+                    lists[c].contains(&(i as u32)),
+                    "rec {r}: fine rotation {i} missing from the list of coarse {c}"
+                );
+            }
+            let mean = lists.iter().map(|l| l.len()).sum::<usize>() as f64 / lists.len() as f64;
+            assert!(mean > 25.0 && mean < 50.0, "rec {r}: {mean:.1} candidates per coarse rotation");
+        }
+    }
+}

@@ -1,0 +1,323 @@
+//! Training and inference: the loss, Adam steps, checkpoints, and synthetic problems.
+
+use crate::config::KeyframeTransporterConfig;
+use crate::model::{Choice, Geometry, KeyframeTransporter, Label, Output};
+use crate::sampling::inhand_crop;
+use crate::so3_grid::Quat;
+use burn::config::Config;
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use harness::math::{DPose3, DQuat, DVec3};
+use harness::voxel::{VoxelGrid, CHANNELS, CH_OCCUPANCY, CH_RGB};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::{Path, PathBuf};
+
+/// One training example: the scene grid, the in-hand crop, the label, and (optionally) the
+/// self-supervised mask labels over the crop (1 moves with the gripper, 0 static, -1 unknown).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainSample {
+    pub scene: Vec<f32>,
+    pub crop: Vec<f32>,
+    pub label: Label,
+    pub mask_labels: Option<Vec<i8>>,
+}
+
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepStats {
+    pub step: usize,
+    pub loss: f64,
+    /// Teacher-forced accuracy per level, then of the open and collide heads.
+    pub level_accuracy: Vec<f64>,
+    pub open_accuracy: f64,
+    pub collide_accuracy: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckpointError(pub String);
+
+impl std::fmt::Display for CheckpointError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for CheckpointError {}
+
+/// The model with everything needed to train it and run it.
+pub struct Transporter {
+    pub config: KeyframeTransporterConfig,
+    pub geometry: Geometry,
+    pub model: KeyframeTransporter,
+    pub optimizer: ModuleOptimizer,
+    pub step: usize,
+    pub device: Device,
+}
+
+fn tensor4(data: &[f32], c: usize, n: usize, device: &Device) -> Tensor<4> {
+    Tensor::from_data(TensorData::new(data.to_vec(), [c, n, n, n]), device)
+}
+
+impl Transporter {
+    /// A fresh model on the Flex CPU device with autodiff, weights drawn from `seed`.
+    pub fn new(config: KeyframeTransporterConfig, seed: u64) -> Result<Self, String> {
+        config.validate()?;
+        let device = Device::flex().autodiff();
+        device.seed(seed);
+        let model = KeyframeTransporter::new(&config, &device);
+        let geometry = Geometry::new(&config);
+        Ok(Self { optimizer: AdamConfig::new().init(), config, geometry, model, step: 0, device })
+    }
+
+    fn inputs(&self, s: &TrainSample) -> (Tensor<4>, Tensor<4>) {
+        let c = self.config.in_channels;
+        (
+            tensor4(&s.scene, c, self.config.scene_res, &self.device),
+            tensor4(&s.crop, c, self.config.crop_res, &self.device),
+        )
+    }
+
+    /// The loss of one sample (teacher-forced), and which levels and heads it got right.
+    fn sample_loss(&self, s: &TrainSample) -> (Tensor<1>, Vec<bool>, bool, bool) {
+        let (scene, crop) = self.inputs(s);
+        let out: Output = self.model.forward(&self.geometry, scene, crop, Some(&s.label));
+        let mut loss: Option<Tensor<1>> = None;
+        let mut add = |t: Tensor<1>| {
+            loss = Some(match loss.take() {
+                None => t,
+                Some(l) => l + t,
+            })
+        };
+        let mut correct = Vec::new();
+        for (l, scores) in out.levels.iter().enumerate() {
+            let target =
+                scores.index_of(&s.label.levels[l]).expect("the label is among the candidates of its own parent");
+            add(-scores.log_probs.clone().slice([target..target + 1]));
+            correct.push(scores.argmax() == s.label.levels[l]);
+        }
+        let (o, c) = (s.label.open as usize, s.label.ignore_collisions as usize);
+        add(-out.open.clone().slice([o..o + 1]));
+        add(-out.collide.clone().slice([c..c + 1]));
+        let open_ok = out.open.clone().argmax(0).into_scalar::<i64>() as usize == o;
+        let collide_ok = out.collide.clone().argmax(0).into_scalar::<i64>() as usize == c;
+        if let (Some(m), Some(labels)) = (&out.mask_logits, &s.mask_labels) {
+            let n = labels.len();
+            let target: Vec<f32> = labels.iter().map(|&v| v.max(0) as f32).collect();
+            let weight: Vec<f32> = labels.iter().map(|&v| if v >= 0 { 1.0 } else { 0.0 }).collect();
+            let known = weight.iter().sum::<f32>().max(1.0);
+            let target = Tensor::<1>::from_data(TensorData::new(target, [n]), &self.device);
+            let weight = Tensor::<1>::from_data(TensorData::new(weight, [n]), &self.device);
+            let err = (burn::tensor::activation::sigmoid(m.clone()) - target).powf_scalar(2.0) * weight;
+            add(err.sum() * (self.config.mask_weight as f32 / known));
+        }
+        (loss.expect("at least one term"), correct, open_ok, collide_ok)
+    }
+
+    /// One Adam step on `batch`.
+    pub fn train_step(&mut self, batch: &[TrainSample]) -> StepStats {
+        let mut total: Option<Tensor<1>> = None;
+        let mut level_hits = vec![0usize; self.config.levels];
+        let (mut open_hits, mut collide_hits) = (0, 0);
+        for s in batch {
+            let (loss, correct, o, c) = self.sample_loss(s);
+            total = Some(match total {
+                None => loss,
+                Some(t) => t + loss,
+            });
+            for (h, ok) in level_hits.iter_mut().zip(correct) {
+                *h += ok as usize;
+            }
+            open_hits += o as usize;
+            collide_hits += c as usize;
+        }
+        let n = batch.len().max(1) as f64;
+        let loss = total.expect("a non-empty batch") / n as f32;
+        let value: f32 = loss.clone().into_scalar();
+        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        self.model = self.optimizer.step(self.config.learning_rate, self.model.clone(), grads);
+        self.step += 1;
+        StepStats {
+            step: self.step,
+            loss: value as f64,
+            level_accuracy: level_hits.iter().map(|&h| h as f64 / n).collect(),
+            open_accuracy: open_hits as f64 / n,
+            collide_accuracy: collide_hits as f64 / n,
+        }
+    }
+
+    /// Coarse-to-fine inference: the chosen cell and rotation at every level, and the open and
+    /// ignore-collision decisions.
+    pub fn predict(&self, scene: &[f32], crop: &[f32]) -> (Vec<Choice>, bool, bool) {
+        let model = self.model.valid();
+        let plain = self.device.clone().without_autodiff();
+        let c = self.config.in_channels;
+        let out = model.forward(
+            &self.geometry,
+            tensor4(scene, c, self.config.scene_res, &plain),
+            tensor4(crop, c, self.config.crop_res, &plain),
+            None,
+        );
+        let choices = out.levels.iter().map(|l| l.argmax()).collect::<Vec<_>>();
+        // Each level's argmax was taken with the previous level's argmax as parent.
+        let open = out.open.argmax(0).into_scalar::<i64>() == 1;
+        let collide = out.collide.argmax(0).into_scalar::<i64>() == 1;
+        (choices, open, collide)
+    }
+
+    /// The world pose of a finest-level choice: the cell centre and the grid rotation.
+    pub fn choice_pose(&self, choice: &Choice, workspace_min: [f64; 3]) -> DPose3 {
+        let l = self.config.levels - 1;
+        let cell = self.config.cell(l);
+        let p = DVec3::new(
+            workspace_min[0] + (choice.cell[0] as f64 + 0.5) * cell,
+            workspace_min[1] + (choice.cell[1] as f64 + 0.5) * cell,
+            workspace_min[2] + (choice.cell[2] as f64 + 0.5) * cell,
+        );
+        let q = self.geometry.grids[l].rotations[choice.rotation];
+        DPose3::from_parts(p, DQuat::from_xyzw(q[0], q[1], q[2], q[3]))
+    }
+
+    /// The label of a world pose: its cell and nearest grid rotation at every level.
+    pub fn label_for(
+        &self,
+        pose: &DPose3,
+        workspace_min: [f64; 3],
+        open: bool,
+        ignore_collisions: bool,
+    ) -> Option<Label> {
+        let q = pose.rotation.normalize();
+        let quat: Quat = [q.x, q.y, q.z, q.w];
+        let mut levels = Vec::new();
+        for l in 0..self.config.levels {
+            let t = self.config.translation_res(l);
+            let cell = self.config.cell(l);
+            let mut c = [0usize; 3];
+            for a in 0..3 {
+                let f = (pose.translation[a] - workspace_min[a]) / cell;
+                if !(f >= 0.0 && f < t as f64) {
+                    return None;
+                }
+                c[a] = f as usize;
+            }
+            levels.push(Choice { cell: c, rotation: self.geometry.grids[l].nearest(quat) });
+        }
+        Some(Label { levels, open, ignore_collisions })
+    }
+
+    /// Saves `config.json`, `model.bpk`, `optimizer.bpk` and `state.json` into `dir`,
+    /// replacing any earlier checkpoint there only once all are written.
+    pub fn save(&self, dir: &Path) -> Result<(), CheckpointError> {
+        let err = |what: &str, e: &dyn std::fmt::Display| {
+            CheckpointError(format!("{}: cannot write {what}: {e}", dir.display()))
+        };
+        let tmp = dir.with_extension("partial");
+        let _ = std::fs::remove_dir_all(&tmp);
+        std::fs::create_dir_all(&tmp).map_err(|e| err("the folder", &e))?;
+        self.config.save(tmp.join("config.json")).map_err(|e| err("config.json", &e))?;
+        self.model.clone().save_file(tmp.join("model.bpk")).map_err(|e| err("model.bpk", &e))?;
+        self.optimizer.save(tmp.join("optimizer.bpk")).map_err(|e| err("optimizer.bpk", &e))?;
+        std::fs::write(tmp.join("state.json"), serde_json::json!({ "step": self.step }).to_string())
+            .map_err(|e| err("state.json", &e))?;
+        let _ = std::fs::remove_dir_all(dir);
+        std::fs::rename(&tmp, dir).map_err(|e| err("the folder", &e))
+    }
+
+    /// Loads a checkpoint. With `expected`, a checkpoint of another config is refused with an
+    /// error naming the first parameter whose shapes differ.
+    pub fn load(dir: &Path, expected: Option<&KeyframeTransporterConfig>) -> Result<Self, CheckpointError> {
+        let bad = |what: String| CheckpointError(format!("{}: {what}", dir.display()));
+        let config =
+            KeyframeTransporterConfig::load(dir.join("config.json")).map_err(|e| bad(format!("config.json: {e}")))?;
+        let mut t = Transporter::new(config.clone(), 0).map_err(|e| bad(format!("config.json: {e}")))?;
+        if let Some(want) = expected {
+            let wanted = param_shapes(&KeyframeTransporter::new(want, &t.device));
+            let found = param_shapes(&t.model);
+            if let Some(((pa, sa), (_, sb))) = wanted.iter().zip(&found).find(|(a, b)| a != b) {
+                return Err(bad(format!("the checkpoint is for another model: parameter {pa} has shape {sb:?} in the checkpoint but {sa:?} in the requested config")));
+            }
+            if wanted.len() != found.len() {
+                return Err(bad(format!("the checkpoint is for another model: {} parameter tensors in the checkpoint, {} in the requested config", found.len(), wanted.len())));
+            }
+        }
+        t.model = t.model.try_load_file(dir.join("model.bpk")).map_err(|e| bad(format!("model.bpk: {e}")))?;
+        t.optimizer =
+            AdamConfig::new().init().load(dir.join("optimizer.bpk")).map_err(|e| bad(format!("optimizer.bpk: {e}")))?;
+        let state: serde_json::Value = std::fs::read_to_string(dir.join("state.json"))
+            .ok()
+            .and_then(|s| serde_json::from_str(&s).ok())
+            .ok_or_else(|| bad("state.json is missing or malformed".into()))?;
+        t.step = state["step"].as_u64().unwrap_or(0) as usize;
+        Ok(t)
+    }
+
+    pub fn checkpoint_paths(dir: &Path) -> [PathBuf; 4] {
+        ["config.json", "model.bpk", "optimizer.bpk", "state.json"].map(|f| dir.join(f))
+    }
+}
+
+#[derive(Default)]
+struct Shapes {
+    path: Vec<String>,
+    out: Vec<(String, Vec<usize>)>,
+}
+
+impl ModuleVisitor for Shapes {
+    fn enter_module(&mut self, name: &str, _: &str) {
+        self.path.push(name.to_string());
+    }
+    fn exit_module(&mut self, _: &str, _: &str) {
+        self.path.pop();
+    }
+    fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+        self.out.push((self.path.join("."), p.lazy_shape().to_vec()));
+    }
+}
+
+/// Every parameter tensor's path and shape.
+pub fn param_shapes(model: &KeyframeTransporter) -> Vec<(String, Vec<usize>)> {
+    let mut v = Shapes::default();
+    model.visit(&mut v);
+    v.out
+}
+
+/// A synthetic problem whose answer is known: a scene of random coloured boxes, and an in-hand
+/// crop cut out of that scene at a pose on the finest grid, so the crop fits the scene exactly
+/// at the labelled pose.
+pub fn synthetic_sample(t: &Transporter, seed: u64) -> TrainSample {
+    let cfg = &t.config;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let res = cfg.scene_res;
+    let w = cfg.workspace as f32;
+    let mut grid = VoxelGrid::empty(res, [0.0; 3], [w; 3]);
+    let n = res * res * res;
+    for _ in 0..12 {
+        let lo: [usize; 3] = [0, 1, 2].map(|_| rng.random_range(0..res - 3));
+        let size: [usize; 3] = [0, 1, 2].map(|_| rng.random_range(1..4));
+        let color: [f32; 3] = [0, 1, 2].map(|_| rng.random_range(-1.0..1.0));
+        for x in lo[0]..lo[0] + size[0] {
+            for y in lo[1]..lo[1] + size[1] {
+                for z in lo[2]..lo[2] + size[2] {
+                    let i = (x * res + y) * res + z;
+                    grid.data[CH_OCCUPANCY * n + i] = 1.0;
+                    for (k, c) in color.iter().enumerate() {
+                        grid.data[(CH_RGB + k) * n + i] = *c;
+                    }
+                }
+            }
+        }
+    }
+    let l = cfg.levels - 1;
+    let t_res = cfg.translation_res(l);
+    let margin = t_res / 4;
+    let cell = [0, 1, 2].map(|_| rng.random_range(margin..t_res - margin));
+    let rotation = rng.random_range(0..t.geometry.grids[l].len());
+    let pose = t.choice_pose(&Choice { cell, rotation }, [0.0; 3]);
+    let crop = inhand_crop(&grid, &pose, cfg.crop_res, cfg.cell(l));
+    let label = t.label_for(&pose, [0.0; 3], rng.random_bool(0.5), rng.random_bool(0.5)).expect("inside the workspace");
+    let q = cfg.crop_res;
+    let mask_labels =
+        Some((0..q * q * q).map(|i| if crop[CH_OCCUPANCY * q * q * q + i] > 0.5 { 1 } else { -1 }).collect());
+    debug_assert_eq!(crop.len(), CHANNELS * q * q * q);
+    TrainSample { scene: grid.data, crop, label, mask_labels }
+}

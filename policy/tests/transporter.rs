@@ -1,0 +1,194 @@
+//! The Keyframe Transporter on CPU: equivariance of the correlation, coarse-to-fine against
+//! dense scoring, training on synthetic problems, and checkpoints.
+
+use burn::module::Module;
+use burn::tensor::{Device, Tensor, TensorData};
+use policy::model::{correlate_dense, rotate_kernels, WINDOW};
+use policy::sampling::rotation_table;
+use policy::so3_grid::{angle_between, quat_conj, quat_mul, So3Grid};
+use policy::{synthetic_sample, KeyframeTransporterConfig, Transporter};
+
+/// Small enough to train in seconds: 2 levels, 8^3 -> 16^3 cells, 72 -> 576 rotations,
+/// a 5^3 crop, 8 features.
+fn tiny() -> KeyframeTransporterConfig {
+    KeyframeTransporterConfig::new(2, 16, 5, 0, 8, vec![8, 16]).with_head_hidden(32).with_learning_rate(3e-3)
+}
+
+fn t4(data: &[f32], c: usize, n: usize, device: &Device) -> Tensor<4> {
+    Tensor::from_data(TensorData::new(data.to_vec(), [c, n, n, n]), device)
+}
+
+fn argmax(v: &[f32]) -> usize {
+    v.iter().enumerate().fold((0, f32::NEG_INFINITY), |b, (i, &x)| if x > b.1 { (i, x) } else { b }).0
+}
+
+#[test]
+fn shifting_the_scene_by_whole_coarse_cells_shifts_the_level_0_argmax() {
+    let t = Transporter::new(tiny(), 1).unwrap();
+    let cfg = t.config.clone();
+    let s = synthetic_sample(&t, 3);
+    let (choices, _, _) = t.predict(&s.scene, &s.crop);
+    let before = choices[0];
+    // 2 coarse cells = 4 scene cells: a multiple of the U-Net's total stride.
+    let n = cfg.scene_res;
+    let shift = 4usize;
+    let coarse = shift * cfg.translation_res(0) / n;
+    let dir = if before.cell[0] + coarse + 2 < cfg.translation_res(0) { 1i64 } else { -1 };
+    let mut moved = vec![0.0f32; s.scene.len()];
+    for c in 0..cfg.in_channels {
+        for x in 0..n {
+            let from = x as i64 - dir * shift as i64;
+            if from < 0 || from >= n as i64 {
+                continue;
+            }
+            for y in 0..n {
+                for z in 0..n {
+                    moved[((c * n + x) * n + y) * n + z] = s.scene[((c * n + from as usize) * n + y) * n + z];
+                }
+            }
+        }
+    }
+    let (after, _, _) = t.predict(&moved, &s.crop);
+    let expected = (before.cell[0] as i64 + dir * coarse as i64) as usize;
+    assert_eq!(after[0].rotation, before.rotation);
+    assert_eq!(after[0].cell, [expected, before.cell[1], before.cell[2]], "before {before:?}, after {:?}", after[0]);
+}
+
+#[test]
+fn rotating_the_in_hand_features_moves_the_chosen_rotation_to_compensate() {
+    let device = Device::flex();
+    let grid = So3Grid::new(1);
+    let (c, k, t) = (4usize, 9usize, 9usize);
+    // A structured query: smooth, asymmetric blobs.
+    let mut q = vec![0.0f32; c * k * k * k];
+    let centres = [[2.0, 4.0, 4.0], [4.0, 6.5, 3.0], [5.0, 3.0, 6.0], [6.5, 4.5, 5.0]];
+    for ch in 0..c {
+        for x in 0..k {
+            for y in 0..k {
+                for z in 0..k {
+                    let p = [x as f32, y as f32, z as f32];
+                    let d: f32 = (0..3).map(|a| (p[a] - centres[ch][a]).powi(2)).sum();
+                    q[((ch * k + x) * k + y) * k + z] = (-d / 2.0).exp();
+                }
+            }
+        }
+    }
+    let query = t4(&q, c, k, &device);
+    // The scene holds the query rotated by a grid rotation, at the centre.
+    let truth = 200usize;
+    let placed =
+        rotate_kernels(query.clone(), &rotation_table(&[grid.rotations[truth]], k), &device).reshape([c, k, k, k]);
+    let all = rotation_table(&grid.rotations, k);
+    let best = |q: Tensor<4>| {
+        let scores: Vec<f32> =
+            correlate_dense(placed.clone(), rotate_kernels(q, &all, &device)).into_data().try_into_vec().unwrap();
+        argmax(&scores) / (t * t * t)
+    };
+    assert_eq!(best(query.clone()), truth);
+    for g2 in [5usize, 77, 300, 450] {
+        let g = grid.rotations[g2];
+        let rotated = rotate_kernels(query.clone(), &rotation_table(&[g], k), &device).reshape([c, k, k, k]);
+        let chosen = best(rotated);
+        let expected = quat_mul(grid.rotations[truth], quat_conj(g));
+        let err = angle_between(grid.rotations[chosen], expected).to_degrees();
+        assert!(err <= grid.spacing().to_degrees(), "g2 {g2}: chosen rotation is {err:.1} deg from a g2^-1");
+    }
+}
+
+#[test]
+fn coarse_to_fine_matches_dense_scoring_over_the_final_candidates() {
+    let t = Transporter::new(tiny(), 2).unwrap();
+    let cfg = t.config.clone();
+    let model = t.model.valid();
+    let device = Device::flex();
+    for seed in 0..4 {
+        let s = synthetic_sample(&t, 10 + seed);
+        let scene = t4(&s.scene, cfg.in_channels, cfg.scene_res, &device);
+        let crop = t4(&s.crop, cfg.in_channels, cfg.crop_res, &device);
+        let out = model.forward(&t.geometry, scene.clone(), crop.clone(), None);
+        let c2f = out.levels[1].argmax();
+        let parent = out.levels[0].argmax();
+        // Dense: the final-level kernels for the same candidate rotations over the whole grid.
+        let (keys, queries, _) = model.features(&t.geometry, scene, crop);
+        let rotations = &t.geometry.children[0][parent.rotation];
+        let quats: Vec<_> = rotations.iter().map(|&r| t.geometry.grids[1].rotations[r as usize]).collect();
+        let kernels = rotate_kernels(queries[1].clone(), &rotation_table(&quats, cfg.kernel_res(1)), &device);
+        let dense: Vec<f32> = correlate_dense(keys[1].clone(), kernels).into_data().try_into_vec().unwrap();
+        let tr = cfg.translation_res(1);
+        let start = parent.cell.map(|c| 2 * c as i64 - 2);
+        let mut best = (f32::NEG_INFINITY, 0usize, [0usize; 3]);
+        for (ri, &r) in rotations.iter().enumerate() {
+            for dx in 0..WINDOW as i64 {
+                for dy in 0..WINDOW as i64 {
+                    for dz in 0..WINDOW as i64 {
+                        let cell = [start[0] + dx, start[1] + dy, start[2] + dz];
+                        if cell.iter().any(|&v| v < 0 || v >= tr as i64) {
+                            continue;
+                        }
+                        let cell = cell.map(|v| v as usize);
+                        let v = dense[ri * tr * tr * tr + (cell[0] * tr + cell[1]) * tr + cell[2]];
+                        if v > best.0 {
+                            best = (v, r as usize, cell);
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!((c2f.rotation, c2f.cell), (best.1, best.2), "seed {seed}");
+    }
+}
+
+#[test]
+fn training_on_8_synthetic_samples_reaches_full_accuracy() {
+    let mut t = Transporter::new(tiny(), 4).unwrap();
+    let samples: Vec<_> = (0..8).map(|i| synthetic_sample(&t, 100 + i)).collect();
+    let mut last = None;
+    for _ in 0..300 {
+        let stats = t.train_step(&samples);
+        let done = stats.level_accuracy.iter().all(|&a| a == 1.0)
+            && stats.open_accuracy == 1.0
+            && stats.collide_accuracy == 1.0;
+        last = Some(stats);
+        if done {
+            break;
+        }
+    }
+    let stats = last.unwrap();
+    assert!(stats.level_accuracy.iter().all(|&a| a == 1.0), "after {} steps: {stats:?}", stats.step);
+    assert_eq!((stats.open_accuracy, stats.collide_accuracy), (1.0, 1.0), "{stats:?}");
+    // Inference agrees: coarse to fine from the argmax, not from the labels.
+    for s in &samples {
+        let (choices, open, collide) = t.predict(&s.scene, &s.crop);
+        assert_eq!(choices, s.label.levels);
+        assert_eq!((open, collide), (s.label.open, s.label.ignore_collisions));
+    }
+}
+
+#[test]
+fn checkpoints_round_trip_and_refuse_other_configs() {
+    let dir = std::env::temp_dir().join(format!("kt-ckpt-{}", std::process::id()));
+    let mut t = Transporter::new(tiny(), 5).unwrap();
+    let samples: Vec<_> = (0..2).map(|i| synthetic_sample(&t, 200 + i)).collect();
+    t.train_step(&samples);
+    t.save(&dir).unwrap();
+    let back = Transporter::load(&dir, Some(&tiny())).unwrap();
+    assert_eq!(back.step, 1);
+    let device = Device::flex();
+    let cfg = t.config.clone();
+    let logits = |tr: &Transporter| -> Vec<f32> {
+        let out = tr.model.valid().forward(
+            &tr.geometry,
+            t4(&samples[0].scene, cfg.in_channels, cfg.scene_res, &device),
+            t4(&samples[0].crop, cfg.in_channels, cfg.crop_res, &device),
+            None,
+        );
+        out.levels[0].log_probs.clone().into_data().try_into_vec().unwrap()
+    };
+    assert_eq!(logits(&t), logits(&back));
+    let other = KeyframeTransporterConfig { features: 12, ..tiny() };
+    let err = Transporter::load(&dir, Some(&other)).err().unwrap().to_string();
+    assert!(err.contains(&dir.display().to_string()) && err.contains("12") && err.contains("8"), "{err}");
+    assert!(err.contains("in the checkpoint") && err.contains("in the requested config"), "{err}");
+    let missing = Transporter::load(&dir.join("nope"), None).err().unwrap().to_string();
+    assert!(missing.contains("config.json"), "{missing}");
+}
