@@ -2,7 +2,9 @@
 //! in-hand crop in the gripper frame with a self-supervised mask, lifted cross-correlation over
 //! translations x HEALPix rotations refined coarse to fine, and an open / ignore-collision head.
 
+pub mod augment;
 pub mod config;
+pub mod data;
 pub mod model;
 pub mod nets;
 pub mod sampling;

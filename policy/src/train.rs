@@ -21,6 +21,9 @@ pub struct TrainSample {
     pub scene: Vec<f32>,
     pub crop: Vec<f32>,
     pub label: Label,
+    /// The target tool pose in the scene grid's frame (world for demos), which `label`
+    /// discretizes; augmentation moves it.
+    pub action: DPose3,
     pub mask_labels: Option<Vec<i8>>,
 }
 
@@ -112,6 +115,34 @@ impl Transporter {
             add(err.sum() * (self.config.mask_weight as f32 / known));
         }
         (loss.expect("at least one term"), correct, open_ok, collide_ok)
+    }
+
+    /// A bi-equivariant augmentation of `s`: the scene and the action moved by g1, the crop
+    /// and the action's inverse side by g2 (a -> g1 a g2^-1), resampled until the new action is
+    /// inside the workspace; `s` itself if no draw lands inside in 100 tries.
+    pub fn augment(&self, s: &TrainSample, origin: [f64; 3], rng: &mut impl Rng) -> TrainSample {
+        let cfg = &self.config;
+        let c = cfg.in_channels;
+        for _ in 0..100 {
+            let g1 = crate::augment::sample_g1(rng, s.action.translation);
+            let g2 = crate::augment::sample_g2(rng);
+            let action = g1 * s.action * g2.inverse();
+            let Some(label) = self.label_for(&action, origin, s.label.open, s.label.ignore_collisions) else { continue };
+            let scene = crate::augment::resample_grid(&s.scene, c, cfg.scene_res, origin, cfg.cell(cfg.levels - 1), &g1.inverse());
+            let q = cfg.crop_res;
+            let cell = cfg.cell(cfg.levels - 1);
+            let local = [-(q as f64) * cell / 2.0; 3];
+            let crop = crate::augment::resample_grid(&s.crop, c, q, local, cell, &g2.inverse());
+            let mask_labels = s.mask_labels.as_ref().map(|labels| {
+                let n = labels.len();
+                let mut two: Vec<f32> = labels.iter().map(|&v| (v >= 0) as u8 as f32).collect();
+                two.extend(labels.iter().map(|&v| (v == 1) as u8 as f32));
+                let moved = crate::augment::resample_grid(&two, 2, q, local, cell, &g2.inverse());
+                (0..n).map(|i| if moved[i] > 0.99 { (moved[n + i] > 0.5) as i8 } else { -1 }).collect()
+            });
+            return TrainSample { scene, crop, label, action, mask_labels };
+        }
+        s.clone()
     }
 
     /// One Adam step on `batch`.
@@ -319,5 +350,5 @@ pub fn synthetic_sample(t: &Transporter, seed: u64) -> TrainSample {
     let mask_labels =
         Some((0..q * q * q).map(|i| if crop[CH_OCCUPANCY * q * q * q + i] > 0.5 { 1 } else { -1 }).collect());
     debug_assert_eq!(crop.len(), CHANNELS * q * q * q);
-    TrainSample { scene: grid.data, crop, label, mask_labels }
+    TrainSample { scene: grid.data, crop, label, action: pose, mask_labels }
 }

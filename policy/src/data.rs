@@ -1,0 +1,57 @@
+//! Training samples from recorded demos: voxelized scenes, in-hand crops, labels and the
+//! self-supervised in-hand mask labels (policy.md (h)).
+
+use crate::config::KeyframeTransporterConfig;
+use crate::sampling::inhand_crop;
+use crate::train::{TrainSample, Transporter};
+use harness::demo::{Observation, Sample};
+use harness::math::DPose3;
+use harness::pointcloud::PointCloud;
+use harness::voxel::{VoxelGrid, CH_OCCUPANCY, SCENE_MAX, SCENE_MIN};
+
+/// The scene grid of an observation: its four views fused and voxelized over PerAct's bounds.
+pub fn scene_grid(obs: &Observation, res: usize) -> VoxelGrid {
+    VoxelGrid::from_points(&PointCloud::fuse(&obs.images), res, SCENE_MIN, SCENE_MAX)
+}
+
+/// The in-hand crop of a scene grid at the tool pose.
+pub fn crop_at(config: &KeyframeTransporterConfig, grid: &VoxelGrid, tool: &DPose3) -> Vec<f32> {
+    inhand_crop(grid, tool, config.crop_res, config.cell(config.levels - 1))
+}
+
+/// Mask labels over the crop: 1 where the crop is occupied at both t and t+1 (it moved with
+/// the gripper), 0 where the world point under a crop cell is occupied at both times and the
+/// crop is not (static scene), -1 elsewhere (unknown).
+pub fn mask_labels(config: &KeyframeTransporterConfig, now: (&VoxelGrid, &DPose3), next: (&VoxelGrid, &DPose3)) -> Vec<i8> {
+    let q = config.crop_res;
+    let n = q * q * q;
+    let crop_now = crop_at(config, now.0, now.1);
+    let crop_next = crop_at(config, next.0, next.1);
+    // The world under today's crop, seen tomorrow: tomorrow's grid sampled at today's pose.
+    let world_next = crop_at(config, next.0, now.1);
+    let occ = |v: &[f32], i: usize| v[CH_OCCUPANCY * n + i] > 0.5;
+    (0..n)
+        .map(|i| {
+            if occ(&crop_now, i) && occ(&crop_next, i) {
+                1
+            } else if occ(&crop_now, i) && occ(&world_next, i) {
+                0
+            } else {
+                -1
+            }
+        })
+        .collect()
+}
+
+/// A training sample from a recorded keyframe transition, or `None` if the keyframe pose
+/// lies outside the scene bounds.
+pub fn from_demo(t: &Transporter, s: &Sample) -> Option<TrainSample> {
+    let cfg = &t.config;
+    let scene = scene_grid(&s.observation, cfg.scene_res);
+    let next = scene_grid(&s.next_observation, cfg.scene_res);
+    let crop = crop_at(cfg, &scene, &s.observation.tcp);
+    let min = SCENE_MIN.map(|v| v as f64);
+    let label = t.label_for(&s.reached_pose, min, s.action.gripper_open > 0.5, s.action.ignore_collisions)?;
+    let mask = cfg.use_mask.then(|| mask_labels(cfg, (&scene, &s.observation.tcp), (&next, &s.next_observation.tcp)));
+    Some(TrainSample { scene: scene.data, crop, label, action: s.reached_pose, mask_labels: mask })
+}

@@ -1,0 +1,139 @@
+//! Inputs of the policy: the in-hand crop of a rendered scene, augmentation consistency, and
+//! the self-supervised mask labels.
+
+use harness::camera::rlbench_cameras;
+use harness::math::{DPose3, DQuat, DVec3};
+use harness::pointcloud::PointCloud;
+use harness::render::Renderer;
+use harness::voxel::{VoxelGrid, CH_OCCUPANCY, SCENE_MAX, SCENE_MIN};
+use policy::data::{crop_at, mask_labels};
+use policy::sampling::inhand_crop;
+use policy::{KeyframeTransporterConfig, Transporter};
+use rand::SeedableRng;
+
+fn tiny() -> KeyframeTransporterConfig {
+    KeyframeTransporterConfig::new(2, 16, 5, 0, 8, vec![8, 16])
+}
+
+#[test]
+fn with_nothing_held_the_in_hand_crop_shows_the_gripper_alone() {
+    let world = harness::scenarios::render_scene(0).unwrap();
+    let mut renderer = Renderer::new(128, 128, 4).expect("a wgpu adapter (mesa-vulkan-drivers)");
+    let images = renderer.render(&world, &rlbench_cameras(128, 128)).unwrap();
+    let grid = VoxelGrid::from_points(&PointCloud::fuse(&images), 96, SCENE_MIN, SCENE_MAX);
+    let config = KeyframeTransporterConfig::paper();
+    let tcp = world.tcp_pose();
+    let crop = crop_at(&config, &grid, &tcp);
+    let q = config.crop_res;
+    let n = q * q * q;
+    let cell = config.cell(config.levels - 1);
+    let c = (q as f64 - 1.0) / 2.0;
+    let (mut inside, mut outside) = (0, 0);
+    for x in 0..q {
+        for y in 0..q {
+            for z in 0..q {
+                if crop[CH_OCCUPANCY * n + (x * q + y) * q + z] < 0.5 {
+                    continue;
+                }
+                let p = [(x as f64 - c) * cell, (y as f64 - c) * cell, (z as f64 - c) * cell];
+                // The 2F-85 in its tool frame: pads around the centre, body up to 14 cm behind.
+                if p[0].abs() < 0.06 && p[1].abs() < 0.08 && p[2] > -0.17 && p[2] < 0.04 {
+                    inside += 1;
+                } else {
+                    outside += 1;
+                }
+            }
+        }
+    }
+    assert!(inside >= 10, "only {inside} gripper voxels in the crop");
+    // Beyond the gripper the crop reaches only the wrist behind it.
+    assert!(outside <= inside, "{outside} occupied voxels away from the gripper, {inside} on it");
+}
+
+fn normalized_dot(a: &[f32], b: &[f32]) -> f64 {
+    let dot: f64 = a.iter().zip(b).map(|(x, y)| (*x as f64) * (*y as f64)).sum();
+    let na: f64 = a.iter().map(|x| (*x as f64).powi(2)).sum::<f64>().sqrt();
+    let nb: f64 = b.iter().map(|x| (*x as f64).powi(2)).sum::<f64>().sqrt();
+    dot / (na * nb).max(1e-12)
+}
+
+#[test]
+fn augmentation_keeps_the_crop_matching_the_scene_at_the_moved_action() {
+    use rand::Rng;
+    let config = KeyframeTransporterConfig::new(1, 32, 9, 1, 8, vec![8]);
+    let t = Transporter::new(config.clone(), 0).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let cell = config.cell(0);
+    let res = config.scene_res;
+    let n = res * res * res;
+    let occupancy = |v: &[f32]| v[CH_OCCUPANCY * 729..(CH_OCCUPANCY + 1) * 729].to_vec();
+    for trial in 0..5 {
+        // Boxes clustered around the middle of the workspace, where the action is.
+        let mut grid = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);
+        for _ in 0..6 {
+            let lo: [usize; 3] = [0, 1, 2].map(|_| rng.random_range(12..18));
+            let size: [usize; 3] = [0, 1, 2].map(|_| rng.random_range(1..4));
+            for x in lo[0]..lo[0] + size[0] {
+                for y in lo[1]..lo[1] + size[1] {
+                    for z in lo[2]..lo[2] + size[2] {
+                        grid.data[CH_OCCUPANCY * n + (x * res + y) * res + z] = 1.0;
+                    }
+                }
+            }
+        }
+        let action = DPose3::from_parts(DVec3::splat(0.5), DQuat::from_rotation_y(0.4 * trial as f64) * DQuat::from_rotation_z(0.3));
+        let crop = inhand_crop(&grid, &action, config.crop_res, cell);
+        let label = t.label_for(&action, [0.0; 3], true, false).unwrap();
+        let s = policy::TrainSample { scene: grid.data.clone(), crop, label, action, mask_labels: None };
+        let a = t.augment(&s, [0.0; 3], &mut rng);
+        assert_ne!(a.action, s.action);
+        let mut moved = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);
+        moved.data = a.scene.clone();
+        let at_action = inhand_crop(&moved, &a.action, config.crop_res, cell);
+        let elsewhere = inhand_crop(&moved, &(DPose3::from_translation(DVec3::new(0.06, -0.05, 0.04)) * a.action), config.crop_res, cell);
+        let good = normalized_dot(&occupancy(&at_action), &occupancy(&a.crop));
+        let bad = normalized_dot(&occupancy(&elsewhere), &occupancy(&a.crop));
+        assert!(good > 0.75 && good > bad + 0.2, "trial {trial}: match {good:.2} at the moved action, {bad:.2} elsewhere");
+        assert_eq!(Some(a.label.clone()), t.label_for(&a.action, [0.0; 3], true, false));
+    }
+}
+
+#[test]
+fn mask_labels_mark_what_moves_with_the_gripper_and_what_stays() {
+    let config = tiny();
+    let res = config.scene_res;
+    let n = res * res * res;
+    // A world 1 m across: a static block, and a held block that moves with the tool.
+    let fill = |grid: &mut VoxelGrid, lo: [usize; 3], hi: [usize; 3]| {
+        for x in lo[0]..hi[0] {
+            for y in lo[1]..hi[1] {
+                for z in lo[2]..hi[2] {
+                    grid.data[CH_OCCUPANCY * n + (x * res + y) * res + z] = 1.0;
+                }
+            }
+        }
+    };
+    let cell = config.cell(1);
+    let mut now = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);
+    let mut next = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);
+    // A static block in cells z 5..6, under the held block in cells 7..8 at t, which moves 3
+    // cells along y by t+1, with the tool (at cell centres).
+    fill(&mut now, [6, 6, 5], [9, 9, 7]);
+    fill(&mut next, [6, 6, 5], [9, 9, 7]);
+    fill(&mut now, [7, 7, 7], [9, 9, 9]);
+    fill(&mut next, [7, 10, 7], [9, 12, 9]);
+    let tool_now = DPose3::from_parts(DVec3::splat(7.5 * cell), DQuat::IDENTITY);
+    let tool_next = DPose3::from_parts(DVec3::new(7.5 * cell, 10.5 * cell, 7.5 * cell), DQuat::IDENTITY);
+    let labels = mask_labels(&config, (&now, &tool_now), (&next, &tool_next));
+    let q = config.crop_res;
+    let at = |x: usize, y: usize, z: usize| labels[(x * q + y) * q + z];
+    // Crop centre (2, 2, 2) is cell 7: the held block. Crop z 0..1 are cells 5..6: the
+    // static block, which the crop has left by t+1.
+    assert_eq!(at(2, 2, 2), 1);
+    assert_eq!(at(3, 3, 3), 1);
+    assert_eq!(at(2, 2, 0), 0);
+    assert_eq!(at(1, 1, 1), 0);
+    // Nothing at either time: unknown.
+    assert_eq!(at(0, 4, 4), -1);
+    assert!(labels.iter().filter(|&&v| v == -1).count() > labels.len() / 2);
+}
