@@ -80,6 +80,27 @@ enum Command {
         #[arg(long, default_value_t = 128)]
         size: u32,
     },
+    /// Train one Keyframe Transporter for a task from its demo files.
+    Train {
+        #[arg(long)]
+        task: String,
+        /// Folder of demo files (DIR/TASK/*.mcap, or DIR/*.mcap).
+        #[arg(long)]
+        demos: PathBuf,
+        /// A preset (cpu-small, paper) or a config JSON file.
+        #[arg(long, default_value = "cpu-small")]
+        config: String,
+        #[arg(long, default_value_t = 500)]
+        steps: usize,
+        /// Checkpoint folder (written every 100 steps and at the end).
+        #[arg(long)]
+        out: PathBuf,
+        /// Continue from the checkpoint in --out.
+        #[arg(long)]
+        resume: bool,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Benchmarks, printed as a table.
     Bench {
         #[command(subcommand)]
@@ -95,6 +116,11 @@ enum BenchWhat {
         size: u32,
         #[arg(long, default_value_t = 100)]
         frames: usize,
+    },
+    /// Forward and SGD-step times, and candidates and multiply-adds per level.
+    Policy {
+        #[arg(long, default_value = "cpu-small")]
+        config: String,
     },
     /// Scripted-demo success and wall time per task over seeds 0..N.
     Tasks {
@@ -140,6 +166,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Bench { what: BenchWhat::Tasks { seeds } } => bench_tasks(seeds),
+        Command::Bench { what: BenchWhat::Policy { config } } => bench_policy(&config),
+        Command::Train { task, demos, config, steps, out, resume, seed } => {
+            train(&task, &demos, &config, steps, &out, resume, seed)
+        }
         Command::Bench { what: BenchWhat::World { plans } } => {
             let rows = harness::bench::world_benchmarks(plans.max(1), &mut |stage| eprintln!("running: {stage}"))?;
             print!("{}", harness::bench::format_table(&rows));
@@ -495,4 +525,189 @@ fn demos(
     }
     println!("files in {}", dir.display());
     Ok(if written.len() + existing.len() > 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+fn policy_config(name: &str) -> Result<policy::KeyframeTransporterConfig> {
+    use burn::config::Config;
+    if let Some(c) = policy::KeyframeTransporterConfig::preset(name) {
+        return Ok(c);
+    }
+    let path = std::path::Path::new(name);
+    if path.is_file() {
+        let c =
+            policy::KeyframeTransporterConfig::load(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        c.validate().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        return Ok(c);
+    }
+    bail!("unknown config \"{name}\": use cpu-small, paper, or a config JSON file")
+}
+
+fn train(
+    task: &str,
+    demos: &std::path::Path,
+    config: &str,
+    steps: usize,
+    out: &std::path::Path,
+    resume: bool,
+    seed: u64,
+) -> Result<ExitCode> {
+    use rand::{Rng, SeedableRng};
+    tasks::by_name(task)?;
+    let cfg = policy_config(config)?;
+    let mut t = if resume && out.join("config.json").exists() {
+        let t = policy::Transporter::load(out, Some(&cfg))?;
+        println!("resuming {} at step {}", out.display(), t.step);
+        t
+    } else {
+        policy::Transporter::new(cfg.clone(), seed).map_err(|e| anyhow::anyhow!("config {config}: {e}"))?
+    };
+    let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
+    let mut samples = Vec::new();
+    let mut skipped = 0;
+    for s in harness::demo::SampleStream::open(&dir)? {
+        let s = s?;
+        match policy::data::from_demo(&t, &s) {
+            Some(x) => samples.push(x),
+            None => skipped += 1,
+        }
+    }
+    if samples.is_empty() {
+        bail!("{}: no training samples (record demos with kt demos --task {task} --out ...)", dir.display());
+    }
+    println!(
+        "{task}: {} samples from {} ({} keyframes outside the scene bounds skipped), config {config}",
+        samples.len(),
+        dir.display(),
+        skipped
+    );
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ t.step as u64);
+    let bar = indicatif::ProgressBar::new(steps as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("[{bar:30}] {pos}/{len} steps {elapsed_precise} eta {eta} {msg}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    let origin = harness::voxel::SCENE_MIN.map(|v| v as f64);
+    let start = Instant::now();
+    let first = t.step;
+    let mut last = None;
+    while t.step < first + steps {
+        let batch: Vec<policy::TrainSample> = (0..t.config.batch_size)
+            .map(|_| {
+                let s = &samples[rng.random_range(0..samples.len())];
+                if t.config.augment {
+                    t.augment(s, origin, &mut rng)
+                } else {
+                    s.clone()
+                }
+            })
+            .collect();
+        let stats = t.train_step(&batch);
+        let acc: Vec<String> = stats.level_accuracy.iter().map(|a| format!("{a:.2}")).collect();
+        bar.set_message(format!(
+            "loss {:.3}, level acc [{}], open {:.2}, collide {:.2}",
+            stats.loss,
+            acc.join(" "),
+            stats.open_accuracy,
+            stats.collide_accuracy
+        ));
+        bar.inc(1);
+        if t.step % 100 == 0 {
+            t.save(out)?;
+        }
+        last = Some(stats);
+    }
+    bar.finish_and_clear();
+    t.save(out)?;
+    if let Some(s) = last {
+        println!(
+            "step {}: loss {:.4}, level accuracy {:?}, open {:.2}, collide {:.2}",
+            s.step, s.loss, s.level_accuracy, s.open_accuracy, s.collide_accuracy
+        );
+    }
+    println!(
+        "{} steps in {:.1} s ({:.2} s per step); checkpoint {}",
+        t.step - first,
+        start.elapsed().as_secs_f64(),
+        start.elapsed().as_secs_f64() / (t.step - first).max(1) as f64,
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bench_policy(config: &str) -> Result<ExitCode> {
+    let cfg = policy_config(config)?;
+    let mut t = policy::Transporter::new(cfg.clone(), 0).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut rows = Vec::new();
+    let c = cfg.features as f64;
+    let mut total_macs = 0.0;
+    let mut total_candidates = 0.0;
+    for l in 0..cfg.levels {
+        let tr = cfg.translation_res(l) as f64;
+        let k = cfg.kernel_res(l) as f64;
+        let (cands, detail) = if l == 0 {
+            let j = t.geometry.grids[0].len() as f64;
+            (j * tr.powi(3), format!("{}^3 cells x {} rotations", tr, j))
+        } else {
+            let lists = &t.geometry.children[l - 1];
+            let mean = lists.iter().map(|x| x.len()).sum::<usize>() as f64 / lists.len() as f64;
+            (mean * (policy::model::WINDOW as f64).powi(3), format!("6^3 cells x {mean:.1} rotations, {}^3 grid", tr))
+        };
+        let macs = cands * c * k.powi(3);
+        total_macs += macs;
+        total_candidates += cands;
+        rows.push(harness::bench::BenchRow {
+            name: format!("level {l} correlation"),
+            value: format!("{cands:.0} candidates, {macs:.2e} MAC"),
+            detail: format!("{detail}, kernel {}^3 x {} features", k, cfg.features),
+        });
+    }
+    let last = cfg.levels - 1;
+    let dense = t.geometry.grids[last].len() as f64 * (cfg.translation_res(last) as f64).powi(3);
+    let dense_macs = dense * c * (cfg.kernel_res(last) as f64).powi(3);
+    rows.push(harness::bench::BenchRow {
+        name: "coarse to fine, all levels".into(),
+        value: format!("{total_candidates:.0} candidates, {total_macs:.2e} MAC"),
+        detail: String::new(),
+    });
+    rows.push(harness::bench::BenchRow {
+        name: "dense at the final resolution".into(),
+        value: format!("{dense:.2e} candidates, {dense_macs:.2e} MAC"),
+        detail: format!("{:.0}x the coarse-to-fine multiply-adds", dense_macs / total_macs),
+    });
+    if cfg.scene_res <= 48 {
+        let samples: Vec<_> = (0..cfg.batch_size as u64).map(|i| policy::synthetic_sample(&t, i)).collect();
+        t.predict(&samples[0].scene, &samples[0].crop);
+        let n = 5;
+        let start = Instant::now();
+        for s in samples.iter().cycle().take(n) {
+            t.predict(&s.scene, &s.crop);
+        }
+        let fwd = start.elapsed().as_secs_f64() / n as f64;
+        t.train_step(&samples);
+        let start = Instant::now();
+        for _ in 0..n {
+            t.train_step(&samples);
+        }
+        let step = start.elapsed().as_secs_f64() / n as f64;
+        rows.push(harness::bench::BenchRow {
+            name: "inference (one observation)".into(),
+            value: format!("{:.1} ms", fwd * 1e3),
+            detail: "Flex CPU backend".into(),
+        });
+        rows.push(harness::bench::BenchRow {
+            name: format!("SGD step, batch {}", cfg.batch_size),
+            value: format!("{:.1} ms", step * 1e3),
+            detail: "forward, backward, Adam; Flex CPU backend".into(),
+        });
+    } else {
+        rows.push(harness::bench::BenchRow {
+            name: "timings".into(),
+            value: "skipped".into(),
+            detail: "this config is sized for a GPU".into(),
+        });
+    }
+    println!("config {config}: {} parameters", burn::module::Module::num_params(&t.model));
+    print!("{}", harness::bench::format_table(&rows));
+    Ok(ExitCode::SUCCESS)
 }

@@ -16,6 +16,7 @@ pub mod math;
 pub mod model;
 pub mod planner;
 pub mod pointcloud;
+pub mod policy;
 pub mod props;
 pub mod render;
 pub mod robot;

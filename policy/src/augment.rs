@@ -7,13 +7,24 @@ use rand::Rng;
 /// Trilinear resampling of a channel-major grid (`channels` x n^3) whose cell centres sit at
 /// `origin + (i + 0.5) * cell` (per axis): the new grid at point x takes the old one at
 /// `new_to_old * x`, zero outside.
-pub fn resample_grid(src: &[f32], channels: usize, n: usize, origin: [f64; 3], cell: f64, new_to_old: &DPose3) -> Vec<f32> {
+pub fn resample_grid(
+    src: &[f32],
+    channels: usize,
+    n: usize,
+    origin: [f64; 3],
+    cell: f64,
+    new_to_old: &DPose3,
+) -> Vec<f32> {
     let mut out = vec![0f32; src.len()];
     let n3 = n * n * n;
     for x in 0..n {
         for y in 0..n {
             for z in 0..n {
-                let p = DVec3::new(origin[0] + (x as f64 + 0.5) * cell, origin[1] + (y as f64 + 0.5) * cell, origin[2] + (z as f64 + 0.5) * cell);
+                let p = DVec3::new(
+                    origin[0] + (x as f64 + 0.5) * cell,
+                    origin[1] + (y as f64 + 0.5) * cell,
+                    origin[2] + (z as f64 + 0.5) * cell,
+                );
                 let q = *new_to_old * p;
                 let u = [0, 1, 2].map(|a| (q[a] - origin[a]) / cell - 0.5);
                 let base = u.map(|v| v.floor());
@@ -24,7 +35,8 @@ pub fn resample_grid(src: &[f32], channels: usize, n: usize, origin: [f64; 3], c
                     if c.iter().any(|&v| v < 0 || v >= n as i64) {
                         continue;
                     }
-                    let w: f64 = (0..3).map(|a| if d[a] == 1 { u[a] - base[a] } else { 1.0 - (u[a] - base[a]) }).product();
+                    let w: f64 =
+                        (0..3).map(|a| if d[a] == 1 { u[a] - base[a] } else { 1.0 - (u[a] - base[a]) }).product();
                     if w == 0.0 {
                         continue;
                     }
@@ -43,8 +55,11 @@ pub fn resample_grid(src: &[f32], channels: usize, n: usize, origin: [f64; 3], c
 /// shift within +-0.125 m per axis.
 pub fn sample_g1(rng: &mut impl Rng, about: DVec3) -> DPose3 {
     let yaw = rng.random_range(-45f64..45.0).to_radians();
-    let shift = DVec3::new(rng.random_range(-0.125..0.125), rng.random_range(-0.125..0.125), rng.random_range(-0.125..0.125));
-    DPose3::from_translation(about + shift) * DPose3::from_rotation(DQuat::from_rotation_z(yaw)) * DPose3::from_translation(-about)
+    let shift =
+        DVec3::new(rng.random_range(-0.125..0.125), rng.random_range(-0.125..0.125), rng.random_range(-0.125..0.125));
+    DPose3::from_translation(about + shift)
+        * DPose3::from_rotation(DQuat::from_rotation_z(yaw))
+        * DPose3::from_translation(-about)
 }
 
 /// The in-hand augmentation: a rotation of at most 30 degrees about a random axis through the

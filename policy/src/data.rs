@@ -22,7 +22,11 @@ pub fn crop_at(config: &KeyframeTransporterConfig, grid: &VoxelGrid, tool: &DPos
 /// Mask labels over the crop: 1 where the crop is occupied at both t and t+1 (it moved with
 /// the gripper), 0 where the world point under a crop cell is occupied at both times and the
 /// crop is not (static scene), -1 elsewhere (unknown).
-pub fn mask_labels(config: &KeyframeTransporterConfig, now: (&VoxelGrid, &DPose3), next: (&VoxelGrid, &DPose3)) -> Vec<i8> {
+pub fn mask_labels(
+    config: &KeyframeTransporterConfig,
+    now: (&VoxelGrid, &DPose3),
+    next: (&VoxelGrid, &DPose3),
+) -> Vec<i8> {
     let q = config.crop_res;
     let n = q * q * q;
     let crop_now = crop_at(config, now.0, now.1);

@@ -2,6 +2,7 @@
 //! in-hand crop in the gripper frame with a self-supervised mask, lifted cross-correlation over
 //! translations x HEALPix rotations refined coarse to fine, and an open / ignore-collision head.
 
+pub mod act;
 pub mod augment;
 pub mod config;
 pub mod data;
@@ -11,6 +12,7 @@ pub mod sampling;
 pub mod so3_grid;
 pub mod train;
 
+pub use act::TransporterPolicy;
 pub use config::KeyframeTransporterConfig;
 pub use model::{Choice, Geometry, KeyframeTransporter, Label};
 pub use train::{synthetic_sample, StepStats, TrainSample, Transporter};

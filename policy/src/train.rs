@@ -58,15 +58,32 @@ pub struct Transporter {
     pub device: Device,
 }
 
+/// The device models run on: CUDA or wgpu when built with the `cuda` or `wgpu` feature, else
+/// burn's Flex CPU backend.
+pub fn compute_device() -> Device {
+    #[cfg(feature = "cuda")]
+    {
+        Device::cuda(0)
+    }
+    #[cfg(all(feature = "wgpu", not(feature = "cuda")))]
+    {
+        Device::wgpu(burn::tensor::DeviceKind::DefaultDevice)
+    }
+    #[cfg(not(any(feature = "cuda", feature = "wgpu")))]
+    {
+        Device::flex()
+    }
+}
+
 fn tensor4(data: &[f32], c: usize, n: usize, device: &Device) -> Tensor<4> {
     Tensor::from_data(TensorData::new(data.to_vec(), [c, n, n, n]), device)
 }
 
 impl Transporter {
-    /// A fresh model on the Flex CPU device with autodiff, weights drawn from `seed`.
+    /// A fresh model on [`compute_device`] with autodiff, weights drawn from `seed`.
     pub fn new(config: KeyframeTransporterConfig, seed: u64) -> Result<Self, String> {
         config.validate()?;
-        let device = Device::flex().autodiff();
+        let device = compute_device().autodiff();
         device.seed(seed);
         let model = KeyframeTransporter::new(&config, &device);
         let geometry = Geometry::new(&config);
@@ -127,8 +144,17 @@ impl Transporter {
             let g1 = crate::augment::sample_g1(rng, s.action.translation);
             let g2 = crate::augment::sample_g2(rng);
             let action = g1 * s.action * g2.inverse();
-            let Some(label) = self.label_for(&action, origin, s.label.open, s.label.ignore_collisions) else { continue };
-            let scene = crate::augment::resample_grid(&s.scene, c, cfg.scene_res, origin, cfg.cell(cfg.levels - 1), &g1.inverse());
+            let Some(label) = self.label_for(&action, origin, s.label.open, s.label.ignore_collisions) else {
+                continue;
+            };
+            let scene = crate::augment::resample_grid(
+                &s.scene,
+                c,
+                cfg.scene_res,
+                origin,
+                cfg.cell(cfg.levels - 1),
+                &g1.inverse(),
+            );
             let q = cfg.crop_res;
             let cell = cfg.cell(cfg.levels - 1);
             let local = [-(q as f64) * cell / 2.0; 3];

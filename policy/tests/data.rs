@@ -81,7 +81,10 @@ fn augmentation_keeps_the_crop_matching_the_scene_at_the_moved_action() {
                 }
             }
         }
-        let action = DPose3::from_parts(DVec3::splat(0.5), DQuat::from_rotation_y(0.4 * trial as f64) * DQuat::from_rotation_z(0.3));
+        let action = DPose3::from_parts(
+            DVec3::splat(0.5),
+            DQuat::from_rotation_y(0.4 * trial as f64) * DQuat::from_rotation_z(0.3),
+        );
         let crop = inhand_crop(&grid, &action, config.crop_res, cell);
         let label = t.label_for(&action, [0.0; 3], true, false).unwrap();
         let s = policy::TrainSample { scene: grid.data.clone(), crop, label, action, mask_labels: None };
@@ -90,10 +93,18 @@ fn augmentation_keeps_the_crop_matching_the_scene_at_the_moved_action() {
         let mut moved = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);
         moved.data = a.scene.clone();
         let at_action = inhand_crop(&moved, &a.action, config.crop_res, cell);
-        let elsewhere = inhand_crop(&moved, &(DPose3::from_translation(DVec3::new(0.06, -0.05, 0.04)) * a.action), config.crop_res, cell);
+        let elsewhere = inhand_crop(
+            &moved,
+            &(DPose3::from_translation(DVec3::new(0.06, -0.05, 0.04)) * a.action),
+            config.crop_res,
+            cell,
+        );
         let good = normalized_dot(&occupancy(&at_action), &occupancy(&a.crop));
         let bad = normalized_dot(&occupancy(&elsewhere), &occupancy(&a.crop));
-        assert!(good > 0.75 && good > bad + 0.2, "trial {trial}: match {good:.2} at the moved action, {bad:.2} elsewhere");
+        assert!(
+            good > 0.75 && good > bad + 0.2,
+            "trial {trial}: match {good:.2} at the moved action, {bad:.2} elsewhere"
+        );
         assert_eq!(Some(a.label.clone()), t.label_for(&a.action, [0.0; 3], true, false));
     }
 }

@@ -92,6 +92,26 @@ fn capture(
     })
 }
 
+/// What a policy observes now: the four cameras rendered, the robot's state.
+pub fn observe(world: &World, renderer: &mut Renderer, cameras: &[CameraSpec]) -> Result<Observation, DemoError> {
+    let f = capture(world, renderer, cameras, false).map_err(|e| DemoError::new(None, e.to_string()))?;
+    let mut transforms: std::collections::BTreeMap<String, DPose3> = f.transforms.into_iter().collect();
+    for img in &f.images {
+        transforms.insert(camera_frame(&img.name), img.pose);
+    }
+    Ok(Observation {
+        time: f.time,
+        images: f.images,
+        tcp: f.tcp,
+        gripper_open: f.gripper_open_fraction > 0.95,
+        gripper_open_fraction: f.gripper_open_fraction,
+        joint_positions: f.q,
+        joint_velocities: f.qdot,
+        ignore_collisions: false,
+        transforms,
+    })
+}
+
 /// Runs the scripted demo of `task` for `seed` to its end and records it: one frame before the
 /// first motion, a frame every `dense_every` steps while the arm moves (faster than the
 /// keyframe heuristic's stop threshold), and one frame after each
