@@ -101,10 +101,51 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Evaluate a policy on test episodes and write result tables and plots.
+    Eval {
+        /// Task names, comma separated.
+        #[arg(long, value_delimiter = ',')]
+        task: Vec<String>,
+        /// scripted, random, or transporter:CKPT (one checkpoint folder per task: CKPT/TASK,
+        /// or CKPT itself when evaluating one task).
+        #[arg(long)]
+        policy: String,
+        #[arg(long, default_value_t = 25)]
+        episodes: u64,
+        /// Base seed of the test episodes (test seeds are disjoint from training seeds).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+        /// Continue an interrupted run in --out.
+        #[arg(long)]
+        resume: bool,
+        /// Run every N-th episode starting at I ("I/N"); defaults from Slurm or Kubernetes.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Shard count for a Kubernetes indexed Job (JOB_COMPLETION_INDEX gives the index).
+        #[arg(long)]
+        shards: Option<u64>,
+    },
+    /// Result folders: merge shards.
+    Results {
+        #[command(subcommand)]
+        what: ResultsWhat,
+    },
     /// Benchmarks, printed as a table.
     Bench {
         #[command(subcommand)]
         what: BenchWhat,
+    },
+}
+
+#[derive(Subcommand)]
+enum ResultsWhat {
+    /// Merge shard folders into one summary.
+    Merge {
+        dirs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -157,6 +198,15 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::RunDemo { task, seed } => run_demo(&task, seed),
+        Command::Eval { task, policy, episodes, seed, out, resume, shard, shards } => {
+            eval(&task, &policy, episodes, seed, &out, resume, shard, shards)
+        }
+        Command::Results { what: ResultsWhat::Merge { dirs, out } } => {
+            let refs: Vec<&std::path::Path> = dirs.iter().map(|d| d.as_path()).collect();
+            let s = harness::eval::merge(&refs, &out).map_err(anyhow::Error::msg)?;
+            print!("{}", s.markdown());
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Demos { task, episodes, seed, split, out, dense_every, size } => {
             demos(&task, episodes, seed, &split, &out, dense_every, size)
         }
@@ -709,5 +759,110 @@ fn bench_policy(config: &str) -> Result<ExitCode> {
     }
     println!("config {config}: {} parameters", burn::module::Module::num_params(&t.model));
     print!("{}", harness::bench::format_table(&rows));
+    Ok(ExitCode::SUCCESS)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn eval(
+    task_names: &[String],
+    policy_spec: &str,
+    episodes: u64,
+    seed: u64,
+    out: &std::path::Path,
+    resume: bool,
+    shard: Option<String>,
+    shards: Option<u64>,
+) -> Result<ExitCode> {
+    use harness::eval::{run_batch, BatchOptions, RandomPolicy, RunInfo, ScriptedPolicy, Shard};
+    if task_names.is_empty() {
+        bail!("--task needs at least one task name (see kt tasks)");
+    }
+    let task_list: Vec<Box<dyn harness::task::Task>> =
+        task_names.iter().map(|n| tasks::by_name(n)).collect::<Result<_, _>>()?;
+    let shard = match shard {
+        Some(s) => Some(Shard::parse(&s).map_err(anyhow::Error::msg)?),
+        None => Shard::from_env(shards).map_err(anyhow::Error::msg)?,
+    };
+    let options = BatchOptions { episodes, base_seed: seed, shard, resume, ..Default::default() };
+    let mut total = Vec::new();
+    let start = Instant::now();
+    // One run per policy instance: the transporter has one checkpoint per task.
+    let groups: Vec<(Vec<Box<dyn harness::task::Task>>, Box<dyn harness::policy::Policy>, serde_json::Value)> =
+        if let Some(ckpt) = policy_spec.strip_prefix("transporter:") {
+            let root = std::path::Path::new(ckpt);
+            let mut g = Vec::new();
+            for t in task_list {
+                let dir = if root.join(t.name()).join("config.json").exists() {
+                    root.join(t.name())
+                } else {
+                    root.to_path_buf()
+                };
+                let tr = policy::Transporter::load(&dir, None)?;
+                let config = serde_json::to_value(&tr.config).unwrap_or_default();
+                g.push((
+                    vec![t],
+                    Box::new(policy::TransporterPolicy::new(tr, format!("transporter:{ckpt}")))
+                        as Box<dyn harness::policy::Policy>,
+                    config,
+                ));
+            }
+            g
+        } else {
+            let p: Box<dyn harness::policy::Policy> = match policy_spec {
+                "scripted" => Box::new(ScriptedPolicy::default()),
+                "random" => Box::new(RandomPolicy::default()),
+                other => bail!("unknown policy \"{other}\": use scripted, random or transporter:CKPT"),
+            };
+            vec![(task_list, p, serde_json::json!({}))]
+        };
+    let multi = groups.len() > 1;
+    let mut summaries = Vec::new();
+    for (ts, mut p, config) in groups {
+        let dir = if multi { out.join(ts[0].name()) } else { out.to_path_buf() };
+        let info = RunInfo {
+            policy: p.name(),
+            tasks: ts.iter().map(|t| t.name().to_string()).collect(),
+            episodes,
+            base_seed: seed,
+            split: "test".into(),
+            max_keyframes: options.max_keyframes,
+            git_commit: git_commit(),
+            config,
+        };
+        let n = ts.len() as u64 * options.episodes.div_ceil(options.shard.map_or(1, |s| s.count));
+        let bar = indicatif::ProgressBar::new(n);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "[{bar:30}] {pos}/{len} episodes {elapsed_precise} eta {eta} {msg}",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        let mut ok = 0usize;
+        let s = run_batch(&ts, p.as_mut(), &options, info, &dir, &mut |r| {
+            ok += r.success as usize;
+            bar.set_message(format!(
+                "{} {}: {}",
+                r.task,
+                r.index,
+                if r.success { "success".to_string() } else { r.failure.clone().unwrap_or_default() }
+            ));
+            bar.inc(1);
+        })
+        .map_err(anyhow::Error::msg)?;
+        bar.finish_and_clear();
+        total.push(ok);
+        summaries.push((dir, s));
+    }
+    let wall = start.elapsed().as_secs_f64();
+    for (dir, s) in &summaries {
+        print!("{}", s.markdown());
+        println!("results in {}", dir.display());
+    }
+    let episodes_run: u64 = summaries.iter().map(|(_, s)| s.tasks.iter().map(|t| t.episodes as u64).sum::<u64>()).sum();
+    println!(
+        "{episodes_run} episodes in {wall:.1} s ({:.1} episodes/min)",
+        episodes_run as f64 / wall.max(1e-9) * 60.0
+    );
     Ok(ExitCode::SUCCESS)
 }

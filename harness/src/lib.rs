@@ -7,6 +7,7 @@ pub mod collision;
 pub mod conditions;
 pub mod demo;
 pub mod error;
+pub mod eval;
 pub mod execute;
 pub mod geometry;
 pub mod gripper;

@@ -97,15 +97,21 @@ impl Task for StackBlocks {
             let over_pad = 0.025 + 0.08 + 0.06 * k as f64 + 0.05;
             let pad_at = |z: f64| grip(t, [0.0, 0.0, z], top_down(0.0));
             demo.push(DemoStep::new(&format!("block {k}: above"), Keyframe::planned(at(HALF + 0.10), 1.0, false)));
-            demo.push(DemoStep::new(&format!("block {k}: grasp"), Keyframe::linear(at(HALF), 0.0, true)));
-            demo.push(DemoStep::new(&format!("block {k}: lift"), Keyframe::linear(at(HALF + 0.20), 0.0, true)));
+            demo.push(DemoStep::new(&format!("block {k}: grasp"), Keyframe::planned(at(HALF), 0.0, true)));
+            demo.push(DemoStep::new(&format!("block {k}: lift"), Keyframe::planned(at(HALF + 0.20), 0.0, true)));
             demo.push(DemoStep::new(
                 &format!("block {k}: over the pad"),
                 Keyframe::planned(pad_at(over_pad), 0.0, false),
             ));
-            demo.push(DemoStep::new(&format!("block {k}: drop"), Keyframe::linear(pad_at(over_pad - 0.05), 1.0, true)));
+            demo.push(DemoStep::new(
+                &format!("block {k}: drop"),
+                Keyframe::planned(pad_at(over_pad - 0.05), 1.0, true),
+            ));
             if k + 1 < STACK {
-                demo.push(DemoStep::new(&format!("block {k}: back up"), Keyframe::linear(pad_at(over_pad), 1.0, true)));
+                demo.push(DemoStep::new(
+                    &format!("block {k}: back up"),
+                    Keyframe::planned(pad_at(over_pad), 1.0, true),
+                ));
             }
         }
         Ok(Scene {

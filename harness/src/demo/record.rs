@@ -67,11 +67,14 @@ pub struct RecordedEpisode {
 
 fn capture(
     world: &World,
-    renderer: &mut Renderer,
+    renderer: Option<&mut Renderer>,
     cameras: &[CameraSpec],
     ignore: bool,
 ) -> Result<FrameRecord, crate::render::RenderError> {
-    let images = renderer.render(world, cameras)?;
+    let images = match renderer {
+        Some(r) => r.render(world, cameras)?,
+        None => Vec::new(),
+    };
     let robot = &world.robot;
     let links = world.link_poses();
     let mut transforms: Vec<(String, DPose3)> =
@@ -93,7 +96,13 @@ fn capture(
 }
 
 /// What a policy observes now: the four cameras rendered, the robot's state.
-pub fn observe(world: &World, renderer: &mut Renderer, cameras: &[CameraSpec]) -> Result<Observation, DemoError> {
+/// Without a renderer the observation carries no images (for policies that read only the
+/// robot's state, like the scripted oracle).
+pub fn observe(
+    world: &World,
+    renderer: Option<&mut Renderer>,
+    cameras: &[CameraSpec],
+) -> Result<Observation, DemoError> {
     let f = capture(world, renderer, cameras, false).map_err(|e| DemoError::new(None, e.to_string()))?;
     let mut transforms: std::collections::BTreeMap<String, DPose3> = f.transforms.into_iter().collect();
     for img in &f.images {
@@ -131,7 +140,7 @@ pub fn record_episode(
     let ignore_of = |k: usize| steps.get(k).is_some_and(|(_, kf)| kf.ignore_collisions);
     let dense_every = config.dense_every.max(1);
     let render_err = |e: crate::render::RenderError| DemoError::new(None, e.to_string());
-    let mut frames = vec![capture(&inst.world, renderer, &cameras, ignore_of(0)).map_err(render_err)?];
+    let mut frames = vec![capture(&inst.world, Some(&mut *renderer), &cameras, ignore_of(0)).map_err(render_err)?];
     let mut render_failure = None;
     let mut actions = Vec::new();
     let mut reached = inst.evaluate().success;
@@ -145,7 +154,7 @@ pub fn record_episode(
             // a few steps before the end, already "stopped", would be found as a keyframe too.
             let moving = w.arm_qdot().iter().any(|v| v.abs() > super::keyframes::STOPPED_VELOCITY);
             if step % dense_every == 0 && moving && render_failure.is_none() {
-                match capture(w, renderer, &cameras, ignore_of(i)) {
+                match capture(w, Some(&mut *renderer), &cameras, ignore_of(i)) {
                     Ok(f) => frames.push(f),
                     Err(e) => render_failure = Some(e),
                 }
@@ -156,7 +165,7 @@ pub fn record_episode(
         if let Some(e) = render_failure.take() {
             return Err(render_err(e));
         }
-        frames.push(capture(world, renderer, &cameras, ignore_of(i + 1)).map_err(render_err)?);
+        frames.push(capture(world, Some(&mut *renderer), &cameras, ignore_of(i + 1)).map_err(render_err)?);
         reached |= crate::conditions::evaluate(checks, world).success;
         let q = kf.pose.rotation.normalize();
         actions.push(ActionRecord {

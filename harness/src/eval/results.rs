@@ -1,0 +1,243 @@
+//! Result files: `episodes.jsonl` (one line per episode, appended and flushed), `run.json`
+//! (what was run), and the summaries (`summary.md`, `.csv`, `.json`, written atomically).
+
+use super::stats::wilson95;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRecord {
+    pub task: String,
+    pub index: u64,
+    pub seed: u64,
+    pub success: bool,
+    pub keyframes: usize,
+    /// Outcome of each executed keyframe (reached, planner_failure, ...).
+    pub outcomes: Vec<String>,
+    /// Why a failed episode ended: planner_failure, no_ik, outside_workspace, step_limit,
+    /// physics_instability, policy_error, crash, infeasible_scene.
+    pub failure: Option<String>,
+    pub detail: String,
+}
+
+impl EpisodeRecord {
+    pub fn planner_failure(&self) -> bool {
+        self.failure.as_deref() == Some("planner_failure")
+    }
+}
+
+/// What a run was: recorded once per output folder, checked on resume and merge.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    pub policy: String,
+    pub tasks: Vec<String>,
+    pub episodes: u64,
+    pub base_seed: u64,
+    pub split: String,
+    pub max_keyframes: usize,
+    pub git_commit: String,
+    pub config: serde_json::Value,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TaskSummary {
+    pub task: String,
+    pub episodes: usize,
+    pub successes: usize,
+    pub success_rate: f64,
+    pub ci95: (f64, f64),
+    /// Success rate over the episodes that did not end in a planner failure (the paper's "w/o").
+    pub success_rate_without_planner_failures: f64,
+    pub planner_failures: usize,
+    pub mean_keyframes: f64,
+    pub failures: BTreeMap<String, usize>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub run: RunInfo,
+    pub tasks: Vec<TaskSummary>,
+    pub mean_success_rate: f64,
+    pub mean_success_rate_without_planner_failures: f64,
+}
+
+impl Summary {
+    pub fn new(run: RunInfo, records: &[EpisodeRecord]) -> Self {
+        let mut tasks = Vec::new();
+        for name in &run.tasks {
+            let mut eps: Vec<&EpisodeRecord> = records.iter().filter(|r| &r.task == name).collect();
+            eps.sort_by_key(|r| r.index);
+            let n = eps.len();
+            let k = eps.iter().filter(|r| r.success).count();
+            let planner = eps.iter().filter(|r| r.planner_failure()).count();
+            let mut failures = BTreeMap::new();
+            for r in &eps {
+                if let Some(f) = &r.failure {
+                    *failures.entry(f.clone()).or_insert(0) += 1;
+                }
+            }
+            let rate = |k: usize, n: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
+            tasks.push(TaskSummary {
+                task: name.clone(),
+                episodes: n,
+                successes: k,
+                success_rate: rate(k, n),
+                ci95: wilson95(k, n),
+                success_rate_without_planner_failures: rate(k, n - planner),
+                planner_failures: planner,
+                mean_keyframes: if n == 0 {
+                    0.0
+                } else {
+                    eps.iter().map(|r| r.keyframes as f64).sum::<f64>() / n as f64
+                },
+                failures,
+            });
+        }
+        let mean = |f: &dyn Fn(&TaskSummary) -> f64| {
+            if tasks.is_empty() {
+                0.0
+            } else {
+                tasks.iter().map(f).sum::<f64>() / tasks.len() as f64
+            }
+        };
+        Summary {
+            mean_success_rate: mean(&|t| t.success_rate),
+            mean_success_rate_without_planner_failures: mean(&|t| t.success_rate_without_planner_failures),
+            run,
+            tasks,
+        }
+    }
+
+    pub fn markdown(&self) -> String {
+        let r = &self.run;
+        let mut s = format!(
+            "# Evaluation: {}\n\n{} test episodes per task (split {}, base seed {}), at most {} keyframes each; commit {}.\n\n",
+            r.policy, r.episodes, r.split, r.base_seed, r.max_keyframes, r.git_commit
+        );
+        s += "| task | episodes | successes | success % | 95% interval | success % w/o planner failures | mean keyframes | failures |\n";
+        s += "|---|---|---|---|---|---|---|---|\n";
+        for t in &self.tasks {
+            let f: Vec<String> = t.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
+            s += &format!(
+                "| {} | {} | {} | {:.1} | {:.1} to {:.1} | {:.1} | {:.2} | {} |\n",
+                t.task,
+                t.episodes,
+                t.successes,
+                100.0 * t.success_rate,
+                100.0 * t.ci95.0,
+                100.0 * t.ci95.1,
+                100.0 * t.success_rate_without_planner_failures,
+                t.mean_keyframes,
+                if f.is_empty() { "none".into() } else { f.join(", ") }
+            );
+        }
+        s += &format!(
+            "| **average** | | | **{:.1}** | | **{:.1}** | | |\n\nConfig: `{}`\n",
+            100.0 * self.mean_success_rate,
+            100.0 * self.mean_success_rate_without_planner_failures,
+            r.config
+        );
+        s
+    }
+
+    pub fn csv(&self) -> String {
+        let mut s = String::from("task,episodes,successes,success_rate,ci95_low,ci95_high,success_rate_without_planner_failures,planner_failures,mean_keyframes\n");
+        for t in &self.tasks {
+            s += &format!(
+                "{},{},{},{:.6},{:.6},{:.6},{:.6},{},{:.4}\n",
+                t.task,
+                t.episodes,
+                t.successes,
+                t.success_rate,
+                t.ci95.0,
+                t.ci95.1,
+                t.success_rate_without_planner_failures,
+                t.planner_failures,
+                t.mean_keyframes
+            );
+        }
+        s += &format!(
+            "average,,,{:.6},,,{:.6},,\n",
+            self.mean_success_rate, self.mean_success_rate_without_planner_failures
+        );
+        s
+    }
+
+    /// Writes summary.md, summary.csv, summary.json, success.png and success.svg into `dir`,
+    /// each under a temporary name renamed when complete.
+    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+        write_atomic(&dir.join("summary.md"), self.markdown().as_bytes())?;
+        write_atomic(&dir.join("summary.csv"), self.csv().as_bytes())?;
+        write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(self).expect("serializable").as_bytes())?;
+        super::plot::success_chart(self, &dir.join("success.svg"), &dir.join("success.png"))
+            .map_err(std::io::Error::other)
+    }
+}
+
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = path.with_extension(format!("{}.partial", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(tmp, path)
+}
+
+/// The complete lines of `episodes.jsonl` (a line cut off by an interrupted run is dropped).
+pub fn read_records(path: &Path) -> std::io::Result<Vec<EpisodeRecord>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e),
+    };
+    Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+}
+
+/// Appends one record as a line and flushes it to disk.
+pub fn append_record(path: &Path, r: &EpisodeRecord) -> std::io::Result<()> {
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
+    let mut line = serde_json::to_string(r).expect("serializable");
+    line.push('\n');
+    f.write_all(line.as_bytes())?;
+    f.sync_data()
+}
+
+/// Merges the episode files of shard folders into `out` and writes its summary. The runs
+/// must agree on what was run (policy, tasks, seeds).
+pub fn merge(dirs: &[&Path], out: &Path) -> Result<Summary, String> {
+    let mut run: Option<RunInfo> = None;
+    let mut records: BTreeMap<(String, u64), EpisodeRecord> = BTreeMap::new();
+    for d in dirs {
+        let info: RunInfo = std::fs::read_to_string(d.join("run.json"))
+            .map_err(|e| format!("{}: cannot read run.json: {e}", d.display()))
+            .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: run.json: {e}", d.display())))?;
+        if let Some(r) = &run {
+            if (&r.policy, &r.tasks, r.episodes, r.base_seed, &r.split)
+                != (&info.policy, &info.tasks, info.episodes, info.base_seed, &info.split)
+            {
+                return Err(format!(
+                    "{}: a different run (policy, tasks or seeds differ from the first folder's)",
+                    d.display()
+                ));
+            }
+        } else {
+            run = Some(info);
+        }
+        for r in read_records(&d.join("episodes.jsonl")).map_err(|e| format!("{}: {e}", d.display()))? {
+            records.insert((r.task.clone(), r.index), r);
+        }
+    }
+    let run = run.ok_or("no folders to merge")?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let all: Vec<EpisodeRecord> = records.into_values().collect();
+    let mut text = String::new();
+    for r in &all {
+        text += &serde_json::to_string(r).expect("serializable");
+        text.push('\n');
+    }
+    write_atomic(&out.join("episodes.jsonl"), text.as_bytes()).map_err(|e| format!("{}: {e}", out.display()))?;
+    write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&run).expect("serializable").as_bytes())
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    let summary = Summary::new(run, &all);
+    summary.write(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(summary)
+}

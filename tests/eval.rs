@@ -1,0 +1,168 @@
+//! Evaluation: the oracle and random baselines, shards, crashes, and resuming.
+
+use harness::eval::{merge, run_batch, BatchOptions, RandomPolicy, RunInfo, ScriptedPolicy, Shard, Summary};
+use harness::policy::Policy;
+use harness::task::{Task, TaskInstance};
+use std::path::PathBuf;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("kt-eval-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn info(policy: &str, tasks: &[Box<dyn Task>], episodes: u64) -> RunInfo {
+    RunInfo {
+        policy: policy.into(),
+        tasks: tasks.iter().map(|t| t.name().to_string()).collect(),
+        episodes,
+        base_seed: 0,
+        split: "test".into(),
+        max_keyframes: 25,
+        git_commit: "test".into(),
+        config: serde_json::json!({}),
+    }
+}
+
+fn run(
+    policy: &mut dyn Policy,
+    tasks: &[Box<dyn Task>],
+    episodes: u64,
+    shard: Option<Shard>,
+    resume: bool,
+    out: &std::path::Path,
+) -> Summary {
+    let options = BatchOptions { episodes, shard, resume, ..Default::default() };
+    let info = info(&policy.name(), tasks, episodes);
+    run_batch(tasks, policy, &options, info, out, &mut |_| {}).unwrap()
+}
+
+#[test]
+fn the_scripted_oracle_scores_at_least_95_percent_on_every_task() {
+    let tasks = tasks::all();
+    let out = scratch("oracle");
+    let s = run(&mut ScriptedPolicy::default(), &tasks, 20, None, false, &out);
+    for t in &s.tasks {
+        assert_eq!(t.episodes, 20);
+        assert!(t.success_rate >= 0.95, "{}: {:.0}% ({:?})", t.task, 100.0 * t.success_rate, t.failures);
+        assert!(t.ci95.0 <= t.success_rate && t.success_rate <= t.ci95.1);
+    }
+    for f in ["episodes.jsonl", "run.json", "summary.md", "summary.csv", "summary.json", "success.png", "success.svg"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("| open_drawer | 20 |") && md.contains("**average**"), "{md}");
+}
+
+#[test]
+fn a_random_policy_scores_at_most_5_percent() {
+    let tasks = tasks::all();
+    let s = run(&mut RandomPolicy::default(), &tasks, 20, None, false, &scratch("random"));
+    let total: usize = s.tasks.iter().map(|t| t.successes).sum();
+    for t in &s.tasks {
+        assert!(t.success_rate <= 0.05, "{}: random scored {:.0}%", t.task, 100.0 * t.success_rate);
+    }
+    assert!(total <= 6);
+}
+
+#[test]
+fn two_shards_merged_equal_the_unsharded_run() {
+    let tasks: Vec<Box<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap(), tasks::by_name("close_jar").unwrap()];
+    let whole = run(&mut ScriptedPolicy::default(), &tasks, 6, None, false, &scratch("whole"));
+    let (a, b) = (scratch("shard0"), scratch("shard1"));
+    let s0 = run(&mut ScriptedPolicy::default(), &tasks, 6, Some(Shard { index: 0, count: 2 }), false, &a);
+    run(&mut ScriptedPolicy::default(), &tasks, 6, Some(Shard { index: 1, count: 2 }), false, &b);
+    assert_eq!(s0.tasks[0].episodes, 3);
+    let merged = merge(&[&a, &b], &scratch("merged")).unwrap();
+    assert_eq!(merged, whole);
+}
+
+/// The scripted oracle, but it panics in one chosen episode.
+struct Crashing {
+    inner: ScriptedPolicy,
+    crash_seed: u64,
+    seed: u64,
+}
+
+impl Policy for Crashing {
+    fn name(&self) -> String {
+        "crashing".into()
+    }
+    fn reset(&mut self, e: &TaskInstance) {
+        self.seed = e.seed;
+        self.inner.reset(e);
+    }
+    fn needs_images(&self) -> bool {
+        false
+    }
+    fn act(&mut self, o: &harness::demo::Observation) -> Result<harness::Keyframe, String> {
+        if self.seed == self.crash_seed {
+            panic!("injected failure");
+        }
+        self.inner.act(o)
+    }
+}
+
+#[test]
+fn a_panicking_episode_is_recorded_and_the_run_goes_on() {
+    let tasks: Vec<Box<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
+    let crash_seed = harness::demo::Split::Test.episode_seed(0, 2);
+    let mut p = Crashing { inner: ScriptedPolicy::default(), crash_seed, seed: 0 };
+    let out = scratch("crash");
+    let s = run(&mut p, &tasks, 5, None, false, &out);
+    assert_eq!(s.tasks[0].episodes, 5);
+    assert_eq!(s.tasks[0].successes, 4);
+    assert_eq!(s.tasks[0].failures.get("crash"), Some(&1));
+    let lines = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    let crash = lines.lines().find(|l| l.contains("\"crash\"")).unwrap();
+    assert!(crash.contains("injected failure"), "{crash}");
+}
+
+#[test]
+fn a_run_killed_midway_and_resumed_gives_the_same_summary() {
+    let tasks: Vec<Box<dyn Task>> =
+        vec![tasks::by_name("push_buttons").unwrap(), tasks::by_name("reach_and_drag").unwrap()];
+    let full = run(&mut ScriptedPolicy::default(), &tasks, 5, None, false, &scratch("full"));
+    // Stop after 4 episodes, with half of the fifth line written.
+    let out = scratch("killed");
+    run(&mut ScriptedPolicy::default(), &tasks, 5, None, false, &out);
+    let text = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let cut = format!("{}\n{}", lines[..4].join("\n"), &lines[4][..lines[4].len() / 2]);
+    std::fs::write(out.join("episodes.jsonl"), cut).unwrap();
+    for f in ["summary.md", "summary.json", "summary.csv"] {
+        std::fs::remove_file(out.join(f)).unwrap();
+    }
+    // Without --resume the folder is refused rather than overwritten.
+    let refused = run_batch(
+        &tasks,
+        &mut ScriptedPolicy::default(),
+        &BatchOptions { episodes: 5, ..Default::default() },
+        info("scripted", &tasks, 5),
+        &out,
+        &mut |_| {},
+    );
+    assert!(refused.unwrap_err().contains("--resume"));
+    let mut ran = 0;
+    let resumed = run_batch(
+        &tasks,
+        &mut ScriptedPolicy::default(),
+        &BatchOptions { episodes: 5, resume: true, ..Default::default() },
+        info("scripted", &tasks, 5),
+        &out,
+        &mut |_| ran += 1,
+    )
+    .unwrap();
+    assert_eq!(ran, 6, "only the missing episodes run again");
+    assert_eq!(resumed, full);
+    let records = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    assert_eq!(records.lines().count(), 10);
+}
+
+#[test]
+fn shards_come_from_slurm_or_kubernetes() {
+    assert_eq!(Shard::parse("1/4").unwrap(), Shard { index: 1, count: 4 });
+    assert!(Shard::parse("4/4").is_err() && Shard::parse("x").is_err());
+    let s = Shard { index: 1, count: 3 };
+    assert_eq!((0..9).filter(|&i| s.includes(i)).collect::<Vec<_>>(), vec![1, 4, 7]);
+}
