@@ -103,20 +103,21 @@ enum Command {
     },
     /// Evaluate a policy on test episodes and write result tables and plots.
     Eval {
-        /// Task names, comma separated.
+        /// Task names, comma separated (default: every implemented task).
         #[arg(long, value_delimiter = ',')]
         task: Vec<String>,
         /// scripted, random, or transporter:CKPT (one checkpoint folder per task: CKPT/TASK,
         /// or CKPT itself when evaluating one task).
-        #[arg(long)]
+        #[arg(long, default_value = "scripted")]
         policy: String,
         #[arg(long, default_value_t = 25)]
         episodes: u64,
         /// Base seed of the test episodes (test seeds are disjoint from training seeds).
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Output folder (default: eval-results/<policy>_seed<S>_<N>ep, resumed if it exists).
         #[arg(long)]
-        out: PathBuf,
+        out: Option<PathBuf>,
         /// Continue an interrupted run in --out.
         #[arg(long)]
         resume: bool,
@@ -199,6 +200,16 @@ fn run(cli: Cli) -> Result<ExitCode> {
         }
         Command::RunDemo { task, seed } => run_demo(&task, seed),
         Command::Eval { task, policy, episodes, seed, out, resume, shard, shards } => {
+            // Without --out, results go to a folder named after the run, and a rerun of the
+            // same command continues (or just re-summarizes) it.
+            let (out, resume) = match out {
+                Some(o) => (o, resume),
+                None => {
+                    let name: String =
+                        policy.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+                    (PathBuf::from("eval-results").join(format!("{name}_seed{seed}_{episodes}ep")), true)
+                }
+            };
             eval(&task, &policy, episodes, seed, &out, resume, shard, shards)
         }
         Command::Results { what: ResultsWhat::Merge { dirs, out } } => {
@@ -774,11 +785,11 @@ fn eval(
     shards: Option<u64>,
 ) -> Result<ExitCode> {
     use harness::eval::{run_batch, BatchOptions, RandomPolicy, RunInfo, ScriptedPolicy, Shard};
-    if task_names.is_empty() {
-        bail!("--task needs at least one task name (see kt tasks)");
-    }
-    let task_list: Vec<Box<dyn harness::task::Task>> =
-        task_names.iter().map(|n| tasks::by_name(n)).collect::<Result<_, _>>()?;
+    let task_list: Vec<Box<dyn harness::task::Task>> = if task_names.is_empty() {
+        tasks::all()
+    } else {
+        task_names.iter().map(|n| tasks::by_name(n)).collect::<Result<_, _>>()?
+    };
     let shard = match shard {
         Some(s) => Some(Shard::parse(&s).map_err(anyhow::Error::msg)?),
         None => Shard::from_env(shards).map_err(anyhow::Error::msg)?,
@@ -838,9 +849,9 @@ fn eval(
             .expect("a valid template")
             .progress_chars("=> "),
         );
-        let mut ok = 0usize;
+        let mut ran = 0usize;
         let s = run_batch(&ts, p.as_mut(), &options, info, &dir, &mut |r| {
-            ok += r.success as usize;
+            ran += 1;
             bar.set_message(format!(
                 "{} {}: {}",
                 r.task,
@@ -851,7 +862,7 @@ fn eval(
         })
         .map_err(anyhow::Error::msg)?;
         bar.finish_and_clear();
-        total.push(ok);
+        total.push(ran);
         summaries.push((dir, s));
     }
     let wall = start.elapsed().as_secs_f64();
@@ -859,10 +870,11 @@ fn eval(
         print!("{}", s.markdown());
         println!("results in {}", dir.display());
     }
-    let episodes_run: u64 = summaries.iter().map(|(_, s)| s.tasks.iter().map(|t| t.episodes as u64).sum::<u64>()).sum();
+    let ran: usize = total.iter().sum();
+    let summarized: usize = summaries.iter().map(|(_, s)| s.tasks.iter().map(|t| t.episodes).sum::<usize>()).sum();
     println!(
-        "{episodes_run} episodes in {wall:.1} s ({:.1} episodes/min)",
-        episodes_run as f64 / wall.max(1e-9) * 60.0
+        "{ran} episodes run in {wall:.1} s ({:.1} episodes/min); {summarized} in the summary",
+        ran as f64 / wall.max(1e-9) * 60.0
     );
     Ok(ExitCode::SUCCESS)
 }

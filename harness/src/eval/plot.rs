@@ -45,7 +45,7 @@ where
             .x_label_area_size(40)
             .y_label_area_size(200);
     }
-    let mut chart = builder.build_cartesian_2d(0f64..100f64, 0f64..n as f64).map_err(|e| e.to_string())?;
+    let mut chart = builder.build_cartesian_2d(0f64..100f64, (0..n).into_segmented()).map_err(|e| e.to_string())?;
     if text {
         let names: Vec<String> = s.tasks.iter().map(|t| t.task.clone()).collect();
         chart
@@ -53,24 +53,23 @@ where
             .disable_y_mesh()
             .x_desc("success % (bars: rate; lines: Wilson 95% interval)")
             .y_labels(n)
-            .y_label_formatter(&|y| {
-                let i = (*y - 0.5).round() as usize;
-                names.get(i).cloned().unwrap_or_default()
+            .y_label_formatter(&|v| match v {
+                SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
+                _ => String::new(),
             })
             .draw()
             .map_err(|e| e.to_string())?;
     }
     for (i, t) in s.tasks.iter().enumerate() {
-        let y = i as f64;
         chart
             .draw_series(std::iter::once(Rectangle::new(
-                [(0.0, y + 0.2), (100.0 * t.success_rate, y + 0.8)],
+                [(0.0, SegmentValue::Exact(i)), (100.0 * t.success_rate, SegmentValue::Exact(i + 1))],
                 BLUE.mix(0.6).filled(),
             )))
             .map_err(|e| e.to_string())?;
         chart
             .draw_series(std::iter::once(PathElement::new(
-                vec![(100.0 * t.ci95.0, y + 0.5), (100.0 * t.ci95.1, y + 0.5)],
+                vec![(100.0 * t.ci95.0, SegmentValue::CenterOf(i)), (100.0 * t.ci95.1, SegmentValue::CenterOf(i))],
                 BLACK.stroke_width(2),
             )))
             .map_err(|e| e.to_string())?;
