@@ -485,16 +485,9 @@ fn bench_tasks(seeds: u64) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The commit this program was built from, if the source tree is a git checkout.
+/// The commit this program was built from (with `-dirty` if the tree had uncommitted changes).
 fn git_commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".to_string())
+    env!("KT_GIT_COMMIT").to_string()
 }
 
 fn demos(

@@ -155,10 +155,22 @@ impl World {
         ignore_collisions: bool,
         seed: u64,
     ) -> Result<Plan, PlanFailure> {
+        self.plan_from(self.arm_q(), target, motion, ignore_collisions, seed)
+    }
+
+    /// [`World::plan_to`] from another arm configuration, against the scene as it is now.
+    pub fn plan_from(
+        &self,
+        start: &[f64],
+        target: &DPose3,
+        motion: crate::execute::Motion,
+        ignore_collisions: bool,
+        seed: u64,
+    ) -> Result<Plan, PlanFailure> {
         if !self.config.workspace.contains(target.translation) {
             return Err(PlanFailure::OutsideWorkspace);
         }
-        let start = self.arm_q().to_vec();
+        let start = start.to_vec();
         let goals = self.robot.ik(target, &start);
         if goals.is_empty() {
             return Err(PlanFailure::NoIk);
@@ -211,13 +223,17 @@ impl World {
         let checker = &planning;
         let valid = |q: &[f64]| checker.valid(q);
         let problem = Problem { lower: &lower, upper: &upper, valid: &valid };
-        // Goals on the home configuration's IK branch first: a path ending there leaves the
-        // arm in a posture from which the next straight-line moves stay followable.
-        let preferred: Vec<Vec<f64>> = goals.iter().filter(|g| self.robot.same_branch_as_home(g)).cloned().collect();
-        if !preferred.is_empty() && preferred.len() < goals.len() {
-            let mut branch_rng = rng.clone();
-            if let Ok(path) = planner::plan(&problem, start, &preferred, &self.config.planner, &mut branch_rng) {
-                return Ok(path);
+        // Goals on the start's IK branch first, then on the home configuration's: staying on a
+        // branch avoids sweeping swings (which ignore_collisions would let through objects),
+        // and the home branch keeps following straight-line moves followable.
+        for reference in [start, self.robot.home.as_slice()] {
+            let preferred: Vec<Vec<f64>> =
+                goals.iter().filter(|g| self.robot.same_branch(g, reference)).cloned().collect();
+            if !preferred.is_empty() && preferred.len() < goals.len() {
+                let mut branch_rng = rng.clone();
+                if let Ok(path) = planner::plan(&problem, start, &preferred, &self.config.planner, &mut branch_rng) {
+                    return Ok(path);
+                }
             }
         }
         planner::plan(&problem, start, goals, &self.config.planner, rng).map_err(|e: PlanError| match e {

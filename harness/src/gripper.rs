@@ -59,21 +59,26 @@ impl World {
         }
     }
 
-    fn finger_step(&self) -> f64 {
-        self.config.finger_speed * self.config.dt
+    /// One physics step with the fingers moved towards `target` at the finger speed, the arm
+    /// still; false (and no step) once they are there.
+    fn move_fingers_towards(&mut self, target: f64, on_step: &mut dyn FnMut(&World)) -> Result<bool, Instability> {
+        let gap = target - self.gripper_value();
+        if gap.abs() <= 1e-9 {
+            return Ok(false);
+        }
+        let v = self.gripper_value() + gap.signum() * (self.config.finger_speed * self.config.dt).min(gap.abs());
+        let q = self.arm_q().to_vec();
+        self.command(&q, &vec![0.0; q.len()], v);
+        self.step()?;
+        on_step(self);
+        Ok(true)
     }
 
     pub fn open_gripper(&mut self, on_step: &mut dyn FnMut(&World)) -> Result<GripperReport, Instability> {
         let released = self.release_all();
         let target = self.robot.open_value;
-        let dir = (target - self.gripper_value()).signum();
         let mut steps = 0;
-        while (target - self.gripper_value()).abs() > 1e-9 {
-            let v = self.gripper_value() + dir * self.finger_step().min((target - self.gripper_value()).abs());
-            let q = self.arm_q().to_vec();
-            self.command(&q, &vec![0.0; q.len()], v);
-            self.step()?;
-            on_step(self);
+        while self.move_fingers_towards(target, on_step)? {
             steps += 1;
         }
         for _ in 0..RELEASE_STEPS {
@@ -90,17 +95,11 @@ impl World {
         on_step: &mut dyn FnMut(&World),
     ) -> Result<GripperReport, Instability> {
         let target = self.robot.gripper_value(fraction);
-        let dir = (target - self.gripper_value()).signum();
         let mut steps = 0;
         let stop = loop {
-            if (target - self.gripper_value()).abs() <= 1e-9 {
+            if !self.move_fingers_towards(target, on_step)? {
                 break CloseStop::Limit;
             }
-            let v = self.gripper_value() + dir * self.finger_step().min((target - self.gripper_value()).abs());
-            let q = self.arm_q().to_vec();
-            self.command(&q, &vec![0.0; q.len()], v);
-            self.step()?;
-            on_step(self);
             steps += 1;
             let contacts: Vec<(f32, f32)> = self.robot.finger_links.iter().map(|&l| self.finger_contact(l)).collect();
             if contacts.iter().any(|&(_, depth)| depth > STALL) {

@@ -184,16 +184,16 @@ impl Robot {
         self.arm.solve(&self.model, &flange, reference)
     }
 
-    /// Whether `q` is on the same IK branch as the home configuration, judged by the signs of
-    /// the elbow angle and of the sine of the second wrist joint (the elbow-up/down and
-    /// wrist-flip choices of a UR-style arm). Other arms have a single notion of branch here.
-    pub fn same_branch_as_home(&self, q: &[f64]) -> bool {
-        if q.len() != 6 || self.home.len() != 6 {
+    /// Whether `a` and `b` are on the same IK branch, judged by the signs of the elbow angle and
+    /// of the sine of the second wrist joint (the elbow-up/down and wrist-flip choices of a
+    /// UR-style arm). Other arms have a single notion of branch here.
+    pub fn same_branch(&self, a: &[f64], b: &[f64]) -> bool {
+        if a.len() != 6 || b.len() != 6 {
             return true;
         }
         let sign = |v: f64| v >= 0.0;
-        sign(crate::math::wrap_angle(q[2])) == sign(crate::math::wrap_angle(self.home[2]))
-            && sign(q[4].sin()) == sign(self.home[4].sin())
+        sign(crate::math::wrap_angle(a[2])) == sign(crate::math::wrap_angle(b[2]))
+            && sign(a[4].sin()) == sign(b[4].sin())
     }
 
     pub fn arm_velocity_limits(&self) -> Vec<f64> {

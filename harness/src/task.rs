@@ -174,15 +174,16 @@ pub fn instantiate(task: &dyn Task, seed: u64) -> Result<TaskInstance, TaskError
     Err(TaskError::Infeasible { task: task.name().to_string(), seed, attempts: MAX_RESAMPLES, last })
 }
 
-/// The first scripted keyframe that lies outside the workspace or has no IK solution.
+/// The first scripted keyframe that cannot be reached, as RLBench checks its waypoints: in
+/// order from the home configuration, each one must lie inside the workspace and have a path,
+/// collisions with task objects ignored (the table and the robot itself never are).
 fn infeasible_step(world: &World, demo: &[DemoStep]) -> Option<String> {
-    for step in demo {
-        let p = step.keyframe.pose;
-        if !world.config.workspace.contains(p.translation) {
-            return Some(format!("{} is outside the workspace", step.name));
-        }
-        if world.robot.ik(&p, &world.robot.home).is_empty() {
-            return Some(format!("{} has no IK solution", step.name));
+    let mut q = world.robot.home.clone();
+    for (i, step) in demo.iter().enumerate() {
+        let kf = &step.keyframe;
+        match world.plan_from(&q, &kf.pose, kf.motion, true, i as u64) {
+            Ok(plan) => q = plan.path.last().cloned().unwrap_or(q),
+            Err(e) => return Some(format!("{}: {e:?}", step.name)),
         }
     }
     None

@@ -54,7 +54,7 @@ impl Task for OpenDrawer {
             checks: vec![Check::new("bottom drawer pulled out > 0.15 m", Condition::joint_moved(world, &joint, 0.15))],
             demo: vec![
                 DemoStep::new("in front of the handle", Keyframe::planned(at(grasp_y + 0.087), 1.0, false)),
-                DemoStep::new("on the handle", Keyframe::planned(at(grasp_y), 0.0, true)),
+                DemoStep::new("on the handle", Keyframe::linear(at(grasp_y), 0.0, true)),
                 DemoStep::new("pull out", Keyframe::linear(at(grasp_y + 0.237), 0.0, true)),
             ],
         })
