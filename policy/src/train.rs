@@ -235,7 +235,10 @@ impl Transporter {
         DPose3::from_parts(p, DQuat::from_xyzw(q[0], q[1], q[2], q[3]))
     }
 
-    /// The label of a world pose: its cell and nearest grid rotation at every level.
+    /// The label of a world pose: its cell at every level; the nearest grid rotation at level
+    /// 0 and, at each finer level, the nearest among the candidates of the level above (so the
+    /// label is always among the candidates its parent opens; the globally nearest fine
+    /// rotation can lie outside them for poses far from every grid rotation).
     pub fn label_for(
         &self,
         pose: &DPose3,
@@ -245,7 +248,8 @@ impl Transporter {
     ) -> Option<Label> {
         let q = pose.rotation.normalize();
         let quat: Quat = [q.x, q.y, q.z, q.w];
-        let mut levels = Vec::new();
+        let dot = |r: &Quat| (r[0] * quat[0] + r[1] * quat[1] + r[2] * quat[2] + r[3] * quat[3]).abs();
+        let mut levels: Vec<Choice> = Vec::new();
         for l in 0..self.config.levels {
             let t = self.config.translation_res(l);
             let cell = self.config.cell(l);
@@ -257,7 +261,17 @@ impl Transporter {
                 }
                 c[a] = f as usize;
             }
-            levels.push(Choice { cell: c, rotation: self.geometry.grids[l].nearest(quat) });
+            let grid = &self.geometry.grids[l];
+            let rotation = match levels.last() {
+                None => grid.nearest(quat),
+                Some(parent) => {
+                    let list = &self.geometry.children[l - 1][parent.rotation];
+                    *list.iter().max_by(|a, b| {
+                        dot(&grid.rotations[**a as usize]).total_cmp(&dot(&grid.rotations[**b as usize]))
+                    })? as usize
+                }
+            };
+            levels.push(Choice { cell: c, rotation });
         }
         Some(Label { levels, open, ignore_collisions })
     }

@@ -192,3 +192,30 @@ fn checkpoints_round_trip_and_refuse_other_configs() {
     let missing = Transporter::load(&dir.join("nope"), None).err().unwrap().to_string();
     assert!(missing.contains("config.json"), "{missing}");
 }
+
+#[test]
+fn labels_of_any_pose_are_among_their_parents_candidates() {
+    use rand::{Rng, SeedableRng};
+    let t = Transporter::new(tiny(), 0).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    for _ in 0..500 {
+        let axis = harness::math::DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+        .normalize();
+        let pose = harness::math::DPose3::from_parts(
+            harness::math::DVec3::new(
+                rng.random_range(0.1..0.9),
+                rng.random_range(0.1..0.9),
+                rng.random_range(0.1..0.9),
+            ),
+            harness::math::DQuat::from_axis_angle(axis, rng.random_range(0.0..std::f64::consts::PI)),
+        );
+        let label = t.label_for(&pose, [0.0; 3], true, false).unwrap();
+        let child = label.levels[1];
+        assert!(t.geometry.children[0][label.levels[0].rotation].contains(&(child.rotation as u32)));
+        assert_eq!(child.cell.map(|c| c / 2), label.levels[0].cell);
+    }
+}
