@@ -72,7 +72,6 @@ pub struct Renderer {
     info: wgpu::AdapterInfo,
     pipeline: wgpu::RenderPipeline,
     model_layout: wgpu::BindGroupLayout,
-    camera_layout: wgpu::BindGroupLayout,
     cameras: Vec<(wgpu::Buffer, wgpu::BindGroup)>,
     width: u32,
     height: u32,
@@ -241,7 +240,6 @@ impl Renderer {
             info,
             pipeline,
             model_layout,
-            camera_layout,
             cameras,
             width,
             height,
@@ -475,7 +473,6 @@ impl Renderer {
                 .collect()
         };
         self.readback.unmap();
-        let _ = &self.camera_layout;
         Ok(images)
     }
 }
