@@ -145,7 +145,15 @@ pub fn instantiate(task: &dyn Task, seed: u64) -> Result<TaskInstance, TaskError
     for attempt in 0..MAX_RESAMPLES {
         let mut world = World::new(robot.clone(), crate::world::WorldConfig::default(), mix(seed, attempt as u64));
         let t = place_task(task, &mut rng);
-        let Scene { mut checks, demo } = task.build(&mut world, &t, &mut rng)?;
+        // A crowded sample (objects that do not fit) is resampled like an unreachable one.
+        let Scene { mut checks, demo } = match task.build(&mut world, &t, &mut rng) {
+            Ok(s) => s,
+            Err(TaskError::Infeasible { last: why, .. }) => {
+                last = why;
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         match infeasible_step(&world, &demo) {
             Some(why) => {
                 last = why;
