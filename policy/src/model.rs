@@ -33,6 +33,9 @@ pub struct Geometry {
     pub children: Vec<Vec<Vec<u32>>>,
     /// Level 0: every rotation of its grid applied to the level-0 query kernel.
     pub level0_table: SampleTable,
+    /// Finer levels: the sampling table of each parent rotation's candidates, built on first
+    /// use (a forward pass would otherwise rebuild it every time).
+    finer_tables: Vec<std::sync::Mutex<std::collections::HashMap<usize, std::sync::Arc<SampleTable>>>>,
 }
 
 impl Geometry {
@@ -42,7 +45,21 @@ impl Geometry {
         let children =
             (0..config.levels.saturating_sub(1)).map(|l| grids[l].children_within_spacing(&grids[l + 1])).collect();
         let level0_table = rotation_table(&grids[0].rotations, config.kernel_res(0));
-        Self { config: config.clone(), grids, children, level0_table }
+        let finer_tables = (1..config.levels).map(|_| Default::default()).collect();
+        Self { config: config.clone(), grids, children, level0_table, finer_tables }
+    }
+
+    /// The sampling table of the level-`level` candidates of rotation `parent` of the level above.
+    pub fn candidate_table(&self, level: usize, parent: usize) -> std::sync::Arc<SampleTable> {
+        let mut cache = self.finer_tables[level - 1].lock().unwrap_or_else(|e| e.into_inner());
+        cache
+            .entry(parent)
+            .or_insert_with(|| {
+                let quats: Vec<_> =
+                    self.children[level - 1][parent].iter().map(|&r| self.grids[level].rotations[r as usize]).collect();
+                std::sync::Arc::new(rotation_table(&quats, self.config.kernel_res(level)))
+            })
+            .clone()
     }
 }
 
@@ -243,8 +260,7 @@ impl KeyframeTransporter {
                 }
                 Some(p) => {
                     let rotations: Vec<u32> = geo.children[l - 1][p.rotation].clone();
-                    let quats: Vec<_> = rotations.iter().map(|&r| geo.grids[l].rotations[r as usize]).collect();
-                    let table = rotation_table(&quats, cfg.kernel_res(l));
+                    let table = geo.candidate_table(l, p.rotation);
                     let kernels = rotate_kernels(query, &table, &device);
                     let start = p.cell.map(|c| 2 * c as i64 - 2);
                     let logits = correlate_window(key, kernels, start);
