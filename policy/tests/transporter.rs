@@ -1,4 +1,4 @@
-//! The Keyframe Transporter on CPU: equivariance of the correlation, coarse-to-fine against
+//! The Keyframe Transporter on whichever backend the crate is built for (Flex by default): equivariance of the correlation, coarse-to-fine against
 //! dense scoring, training on synthetic problems, and checkpoints.
 
 use burn::module::Module;
@@ -6,7 +6,9 @@ use burn::tensor::{Device, Tensor, TensorData};
 use policy::model::{correlate_dense, rotate_kernels, WINDOW};
 use policy::sampling::rotation_table;
 use policy::so3_grid::{angle_between, quat_conj, quat_mul, So3Grid};
+use policy::train::{compute_device, StepStats, TrainSample};
 use policy::{synthetic_sample, KeyframeTransporterConfig, Transporter};
+use std::sync::{Mutex, MutexGuard, OnceLock};
 
 /// Small enough to train in seconds: 2 levels, 8^3 -> 16^3 cells, 72 -> 576 rotations,
 /// a 5^3 crop, 8 features.
@@ -22,41 +24,74 @@ fn argmax(v: &[f32]) -> usize {
     v.iter().enumerate().fold((0, f32::NEG_INFINITY), |b, (i, &x)| if x > b.1 { (i, x) } else { b }).0
 }
 
-#[test]
-fn shifting_the_scene_by_whole_coarse_cells_shifts_the_level_0_argmax() {
-    let t = Transporter::new(tiny(), 1).unwrap();
-    let cfg = t.config.clone();
-    let s = synthetic_sample(&t, 3);
-    let (choices, _, _) = t.predict(&s.scene, &s.crop);
-    let before = choices[0];
-    // 2 coarse cells = 4 scene cells: a multiple of the U-Net's total stride.
-    let n = cfg.scene_res;
-    let shift = 4usize;
-    let coarse = shift * cfg.translation_res(0) / n;
-    let dir = if before.cell[0] + coarse + 2 < cfg.translation_res(0) { 1i64 } else { -1 };
-    let mut moved = vec![0.0f32; s.scene.len()];
-    for c in 0..cfg.in_channels {
+/// The tiny model trained on 8 synthetic samples until every level and head is right, shared
+/// by the tests that need a model with a clear preference (an untrained one has near-ties that
+/// float rounding on another backend can flip).
+fn trained() -> MutexGuard<'static, (Transporter, Vec<TrainSample>, StepStats)> {
+    static TRAINED: OnceLock<Mutex<(Transporter, Vec<TrainSample>, StepStats)>> = OnceLock::new();
+    TRAINED
+        .get_or_init(|| {
+            let mut t = Transporter::new(tiny(), 4).unwrap();
+            let samples: Vec<_> = (0..8).map(|i| synthetic_sample(&t, 100 + i)).collect();
+            let mut last = None;
+            for _ in 0..300 {
+                let stats = t.train_step(&samples);
+                let done = stats.level_accuracy.iter().all(|&a| a == 1.0)
+                    && stats.open_accuracy == 1.0
+                    && stats.collide_accuracy == 1.0;
+                last = Some(stats);
+                if done {
+                    break;
+                }
+            }
+            Mutex::new((t, samples, last.unwrap()))
+        })
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+}
+
+/// `scene` moved by `shift` cells along x, zeros coming in.
+fn shift_x(scene: &[f32], channels: usize, n: usize, shift: i64) -> Vec<f32> {
+    let mut moved = vec![0.0f32; scene.len()];
+    for c in 0..channels {
         for x in 0..n {
-            let from = x as i64 - dir * shift as i64;
+            let from = x as i64 - shift;
             if from < 0 || from >= n as i64 {
                 continue;
             }
-            for y in 0..n {
-                for z in 0..n {
-                    moved[((c * n + x) * n + y) * n + z] = s.scene[((c * n + from as usize) * n + y) * n + z];
-                }
-            }
+            let (to, from) = (((c * n + x) * n) * n, ((c * n + from as usize) * n) * n);
+            moved[to..to + n * n].copy_from_slice(&scene[from..from + n * n]);
         }
     }
-    let (after, _, _) = t.predict(&moved, &s.crop);
-    let expected = (before.cell[0] as i64 + dir * coarse as i64) as usize;
-    assert_eq!(after[0].rotation, before.rotation);
-    assert_eq!(after[0].cell, [expected, before.cell[1], before.cell[2]], "before {before:?}, after {:?}", after[0]);
+    moved
+}
+
+#[test]
+fn shifting_the_scene_by_whole_coarse_cells_shifts_the_level_0_argmax() {
+    let guard = trained();
+    let (t, samples, _) = &*guard;
+    let cfg = &t.config;
+    let n = cfg.scene_res;
+    // 2 coarse cells = 4 scene cells: a multiple of the U-Net's total stride.
+    let shift = 4usize;
+    let coarse = shift * cfg.translation_res(0) / n;
+    for (i, s) in samples.iter().enumerate() {
+        let (choices, _, _) = t.predict(&s.scene, &s.crop);
+        let before = choices[0];
+        assert_eq!(before, s.label.levels[0], "sample {i} is learned");
+        // Towards the middle, so the shifted choice stays away from the borders.
+        let dir = if before.cell[0] < cfg.translation_res(0) / 2 { 1i64 } else { -1 };
+        let moved = shift_x(&s.scene, cfg.in_channels, n, dir * shift as i64);
+        let (after, _, _) = t.predict(&moved, &s.crop);
+        let expected = (before.cell[0] as i64 + dir * coarse as i64) as usize;
+        assert_eq!(after[0].rotation, before.rotation, "sample {i}");
+        assert_eq!(after[0].cell, [expected, before.cell[1], before.cell[2]], "sample {i}: before {before:?}");
+    }
 }
 
 #[test]
 fn rotating_the_in_hand_features_moves_the_chosen_rotation_to_compensate() {
-    let device = Device::flex();
+    let device = compute_device();
     let grid = So3Grid::new(1);
     let (c, k, t) = (4usize, 9usize, 9usize);
     // A structured query: smooth, asymmetric blobs.
@@ -100,7 +135,7 @@ fn coarse_to_fine_matches_dense_scoring_over_the_final_candidates() {
     let t = Transporter::new(tiny(), 2).unwrap();
     let cfg = t.config.clone();
     let model = t.model.valid();
-    let device = Device::flex();
+    let device = t.device.clone().without_autodiff();
     for seed in 0..4 {
         let s = synthetic_sample(&t, 10 + seed);
         let scene = t4(&s.scene, cfg.in_channels, cfg.scene_res, &device);
@@ -140,24 +175,12 @@ fn coarse_to_fine_matches_dense_scoring_over_the_final_candidates() {
 
 #[test]
 fn training_on_8_synthetic_samples_reaches_full_accuracy() {
-    let mut t = Transporter::new(tiny(), 4).unwrap();
-    let samples: Vec<_> = (0..8).map(|i| synthetic_sample(&t, 100 + i)).collect();
-    let mut last = None;
-    for _ in 0..300 {
-        let stats = t.train_step(&samples);
-        let done = stats.level_accuracy.iter().all(|&a| a == 1.0)
-            && stats.open_accuracy == 1.0
-            && stats.collide_accuracy == 1.0;
-        last = Some(stats);
-        if done {
-            break;
-        }
-    }
-    let stats = last.unwrap();
+    let guard = trained();
+    let (t, samples, stats) = &*guard;
     assert!(stats.level_accuracy.iter().all(|&a| a == 1.0), "after {} steps: {stats:?}", stats.step);
     assert_eq!((stats.open_accuracy, stats.collide_accuracy), (1.0, 1.0), "{stats:?}");
     // Inference agrees: coarse to fine from the argmax, not from the labels.
-    for s in &samples {
+    for s in samples {
         let (choices, open, collide) = t.predict(&s.scene, &s.crop);
         assert_eq!(choices, s.label.levels);
         assert_eq!((open, collide), (s.label.open, s.label.ignore_collisions));
@@ -173,7 +196,7 @@ fn checkpoints_round_trip_and_refuse_other_configs() {
     t.save(&dir).unwrap();
     let back = Transporter::load(&dir, Some(&tiny())).unwrap();
     assert_eq!(back.step, 1);
-    let device = Device::flex();
+    let device = t.device.clone().without_autodiff();
     let cfg = t.config.clone();
     let logits = |tr: &Transporter| -> Vec<f32> {
         let out = tr.model.valid().forward(
