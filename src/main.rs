@@ -163,6 +163,12 @@ enum BenchWhat {
     Policy {
         #[arg(long, default_value = "cpu-small")]
         config: String,
+        /// Time inference and SGD steps even for a config sized for a GPU (the paper's).
+        #[arg(long)]
+        timings: bool,
+        /// Timed repetitions of inference and of the SGD step, after one warm-up each.
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
     },
     /// Scripted-demo success and wall time per task over seeds 0..N.
     Tasks {
@@ -227,7 +233,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Bench { what: BenchWhat::Tasks { seeds } } => bench_tasks(seeds),
-        Command::Bench { what: BenchWhat::Policy { config } } => bench_policy(&config),
+        Command::Bench { what: BenchWhat::Policy { config, timings, repeats } } => {
+            bench_policy(&config, timings, repeats.max(1))
+        }
         Command::Train { task, demos, config, steps, out, resume, seed } => {
             train(&task, &demos, &config, steps, &out, resume, seed)
         }
@@ -689,7 +697,7 @@ fn train(
     Ok(ExitCode::SUCCESS)
 }
 
-fn bench_policy(config: &str) -> Result<ExitCode> {
+fn bench_policy(config: &str, timings: bool, repeats: usize) -> Result<ExitCode> {
     let cfg = policy_config(config)?;
     let mut t = policy::Transporter::new(cfg.clone(), 0).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut rows = Vec::new();
@@ -729,41 +737,58 @@ fn bench_policy(config: &str) -> Result<ExitCode> {
         value: format!("{dense:.2e} candidates, {dense_macs:.2e} MAC"),
         detail: format!("{:.0}x the coarse-to-fine multiply-adds", dense_macs / total_macs),
     });
-    if cfg.scene_res <= 48 {
+    if cfg.scene_res <= 48 || timings {
+        let backend = policy::train::backend_name();
         let samples: Vec<_> = (0..cfg.batch_size as u64).map(|i| policy::synthetic_sample(&t, i)).collect();
+        eprintln!("timing inference ({repeats} repeats after a warm-up) on {backend}");
         t.predict(&samples[0].scene, &samples[0].crop);
-        let n = 5;
         let start = Instant::now();
-        for s in samples.iter().cycle().take(n) {
+        for s in samples.iter().cycle().take(repeats) {
             t.predict(&s.scene, &s.crop);
         }
-        let fwd = start.elapsed().as_secs_f64() / n as f64;
+        let fwd = start.elapsed().as_secs_f64() / repeats as f64;
+        eprintln!("timing SGD steps ({repeats} repeats after a warm-up)");
         t.train_step(&samples);
         let start = Instant::now();
-        for _ in 0..n {
+        for _ in 0..repeats {
             t.train_step(&samples);
         }
-        let step = start.elapsed().as_secs_f64() / n as f64;
+        let step = start.elapsed().as_secs_f64() / repeats as f64;
         rows.push(harness::bench::BenchRow {
             name: "inference (one observation)".into(),
             value: format!("{:.1} ms", fwd * 1e3),
-            detail: "Flex CPU backend".into(),
+            detail: backend.into(),
         });
         rows.push(harness::bench::BenchRow {
             name: format!("SGD step, batch {}", cfg.batch_size),
             value: format!("{:.1} ms", step * 1e3),
-            detail: "forward, backward, Adam; Flex CPU backend".into(),
+            detail: format!("forward, backward, Adam; {backend}"),
         });
+        if let Some(peak) = peak_resident_bytes() {
+            rows.push(harness::bench::BenchRow {
+                name: "peak host memory".into(),
+                value: format!("{:.2} GiB", peak as f64 / (1u64 << 30) as f64),
+                detail: "resident set high-water mark of this process (GPU memory not included)".into(),
+            });
+        }
     } else {
         rows.push(harness::bench::BenchRow {
             name: "timings".into(),
             value: "skipped".into(),
-            detail: "this config is sized for a GPU".into(),
+            detail: "this config is sized for a GPU; --timings runs them anyway".into(),
         });
     }
     println!("config {config}: {} parameters", burn::module::Module::num_params(&t.model));
     print!("{}", harness::bench::format_table(&rows));
     Ok(ExitCode::SUCCESS)
+}
+
+/// The process's peak resident set (Linux `VmHWM`), if the platform reports it.
+fn peak_resident_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 #[allow(clippy::too_many_arguments)]

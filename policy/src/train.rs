@@ -75,6 +75,17 @@ pub fn compute_device() -> Device {
     }
 }
 
+/// Which backend [`compute_device`] runs on, for reports.
+pub fn backend_name() -> &'static str {
+    if cfg!(feature = "cuda") {
+        "CUDA backend"
+    } else if cfg!(feature = "wgpu") {
+        "wgpu backend"
+    } else {
+        "Flex CPU backend"
+    }
+}
+
 fn tensor4(data: &[f32], c: usize, n: usize, device: &Device) -> Tensor<4> {
     Tensor::from_data(TensorData::new(data.to_vec(), [c, n, n, n]), device)
 }

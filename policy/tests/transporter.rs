@@ -24,11 +24,14 @@ fn argmax(v: &[f32]) -> usize {
     v.iter().enumerate().fold((0, f32::NEG_INFINITY), |b, (i, &x)| if x > b.1 { (i, x) } else { b }).0
 }
 
+/// A trained model, its training samples and its last step's statistics.
+type Trained = (Transporter, Vec<TrainSample>, StepStats);
+
 /// The tiny model trained on 8 synthetic samples until every level and head is right, shared
 /// by the tests that need a model with a clear preference (an untrained one has near-ties that
 /// float rounding on another backend can flip).
-fn trained() -> MutexGuard<'static, (Transporter, Vec<TrainSample>, StepStats)> {
-    static TRAINED: OnceLock<Mutex<(Transporter, Vec<TrainSample>, StepStats)>> = OnceLock::new();
+fn trained() -> MutexGuard<'static, Trained> {
+    static TRAINED: OnceLock<Mutex<Trained>> = OnceLock::new();
     TRAINED
         .get_or_init(|| {
             let mut t = Transporter::new(tiny(), 4).unwrap();
