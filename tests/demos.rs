@@ -151,9 +151,15 @@ fn the_same_seed_gives_the_same_file() {
 #[test]
 fn keyframe_discovery_recovers_the_scripted_keyframes() {
     let dir = scratch("keyframes");
-    for task in
-        ["open_drawer", "close_jar", "reach_and_drag", "stack_blocks", "place_wine_at_rack_location", "push_buttons"]
-    {
+    for task in [
+        "open_drawer",
+        "slide_block_to_color_target",
+        "close_jar",
+        "reach_and_drag",
+        "stack_blocks",
+        "place_wine_at_rack_location",
+        "push_buttons",
+    ] {
         for seed in [0, 2] {
             let (_, path) = written(task, seed, Split::Train, &dir);
             let ep = read_episode(&path).unwrap();

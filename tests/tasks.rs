@@ -112,6 +112,34 @@ macro_rules! task_tests {
 task_tests!(open_drawer, "open_drawer",);
 task_tests!(push_buttons, "push_buttons",);
 task_tests!(reach_and_drag, "reach_and_drag",);
+task_tests!(slide_block_to_color_target, "slide_block_to_color_target",);
+
+/// Runs slide_block_to_color_target's demo with its push edited: `along` metres added to the
+/// push's end along the push, `beside` metres to both keyframes across it.
+fn slide_block_with_push_moved(along: f64, beside: f64) {
+    for seed in 0..5 {
+        let (success, _, why) = run("slide_block_to_color_target", seed, &|k| {
+            let dir = (k[1].pose.translation - k[0].pose.translation).normalize();
+            let across = dir.cross(DVec3::Z);
+            k[1].pose.translation += dir * along;
+            for kf in k.iter_mut() {
+                kf.pose.translation += across * beside;
+            }
+        });
+        assert!(!success, "seed {seed} succeeds with the push moved {along} m along and {beside} m across:\n{why}");
+    }
+}
+
+#[test]
+fn slide_block_stopping_the_push_12cm_short_fails() {
+    slide_block_with_push_moved(-0.12, 0.0);
+}
+
+#[test]
+fn slide_block_pushing_8cm_beside_the_block_fails() {
+    slide_block_with_push_moved(0.0, 0.08);
+}
+
 // RLBench's success volumes for the lid and the bottle are lenient (rlbench18.md 3): a lid
 // released 5 cm off still lies across the rim box, and a bottle 5 cm off still touches the
 // 2 cm slot cylinder, so both count as placed there too. Those two are moved 8 cm instead.
@@ -143,9 +171,15 @@ task_tests!(
 #[test]
 fn every_task_is_listed_with_a_description() {
     let names: Vec<&str> = tasks::all().iter().map(|t| t.name()).collect();
-    for expected in
-        ["open_drawer", "push_buttons", "stack_blocks", "place_wine_at_rack_location", "reach_and_drag", "close_jar"]
-    {
+    for expected in [
+        "open_drawer",
+        "slide_block_to_color_target",
+        "push_buttons",
+        "stack_blocks",
+        "place_wine_at_rack_location",
+        "reach_and_drag",
+        "close_jar",
+    ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }
     assert!(tasks::all().iter().all(|t| !t.description().is_empty()));

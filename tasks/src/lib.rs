@@ -10,6 +10,7 @@ pub mod open_drawer;
 pub mod place_wine_at_rack_location;
 pub mod push_buttons;
 pub mod reach_and_drag;
+pub mod slide_block_to_color_target;
 pub mod stack_blocks;
 
 use harness::task::{Task, TaskError};
@@ -18,6 +19,7 @@ use harness::task::{Task, TaskError};
 pub fn all() -> Vec<Box<dyn Task>> {
     vec![
         Box::new(open_drawer::OpenDrawer),
+        Box::new(slide_block_to_color_target::SlideBlockToColorTarget),
         Box::new(close_jar::CloseJar),
         Box::new(reach_and_drag::ReachAndDrag),
         Box::new(stack_blocks::StackBlocks),
