@@ -49,9 +49,7 @@ impl Task for OpenDrawer {
         // Approach along -y of T, pads above and below the horizontal bar.
         let rot = gripper_rotation(-DVec3::Y, DVec3::Z);
         let at = |y: f64| grip(t, [0.0, y, HANDLE_Z], rot);
-        // The tool centre 12 mm proud of the bar's axis: the pads still cover the bar, their tips
-        // 17 mm from the drawer front. At 5 mm, 2 pulls in 100 slipped; at 12 mm none in 200.
-        let grasp_y = HANDLE_Y + 0.012;
+        let grasp_y = HANDLE_Y + 0.005;
         Ok(Scene {
             checks: vec![Check::new("bottom drawer pulled out > 0.15 m", Condition::joint_moved(world, &joint, 0.15))],
             demo: vec![
