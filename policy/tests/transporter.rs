@@ -1,5 +1,6 @@
-//! The Keyframe Transporter on whichever backend the crate is built for (Flex by default): equivariance of the correlation, coarse-to-fine against
-//! dense scoring, training on synthetic problems, and checkpoints.
+//! The Keyframe Transporter on whichever backend the crate is built for (Flex by default):
+//! equivariance of the correlation, coarse-to-fine against dense scoring, training on synthetic
+//! problems, and checkpoints.
 
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};

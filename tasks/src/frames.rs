@@ -2,6 +2,11 @@
 
 use harness::math::{DMat3, DPose3, DQuat, DVec3};
 
+/// How far the 2F-85 pads reach below the tool centre along the approach (their lower ends).
+pub const PAD_BELOW_TCP: f64 = 0.02;
+/// Half the pads' width across the closing axis.
+pub const PAD_HALF_WIDTH: f64 = 0.011;
+
 /// A world pose for a point and rotation given in T.
 pub fn in_t(t: &DPose3, p: [f64; 3], rotation: DQuat) -> DPose3 {
     *t * DPose3::from_parts(DVec3::from_array(p), rotation)

@@ -15,7 +15,7 @@
 //! 13 mm, which with this kinematic arm would push against the joint's end stop.
 
 use crate::colors;
-use crate::frames::{grip, top_down};
+use crate::frames::{grip, top_down, PAD_BELOW_TCP};
 use crate::sampling::{spawn, SpawnArea};
 use harness::conditions::{Check, Condition};
 use harness::execute::Keyframe;
@@ -28,8 +28,6 @@ use rand_chacha::ChaCha8Rng;
 pub struct PushButtons;
 
 const CAP_TOP: f64 = 0.029;
-/// The pads reach this far below the tool centre.
-const PAD_BELOW_TCP: f64 = 0.02;
 
 impl Task for PushButtons {
     fn name(&self) -> &'static str {

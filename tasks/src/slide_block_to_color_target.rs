@@ -16,7 +16,7 @@
 //! half-closed Panda fingers do.
 
 use crate::colors;
-use crate::frames::{grip, top_down};
+use crate::frames::{grip, top_down, PAD_BELOW_TCP, PAD_HALF_WIDTH};
 use harness::conditions::{Check, Condition, Region};
 use harness::execute::Keyframe;
 use harness::geometry::Geometry;
@@ -33,10 +33,6 @@ const SQUARE_HALF: f64 = 0.05;
 /// Target centres in T and their colour indices: green (the target), blue, rose, yellow.
 const SQUARES: [([f64; 2], usize); 4] =
     [([0.025, 0.150], 3), ([0.225, 0.075], 4), ([0.025, -0.300], 17), ([-0.219, -0.129], 6)];
-/// The tool centre sits this far above the pads' lower ends.
-const PAD_BOTTOM_BELOW_TCP: f64 = 0.020;
-/// Half the pads' width across the closing axis (their extent along the push).
-const PAD_HALF_WIDTH: f64 = 0.011;
 
 impl Task for SlideBlockToColorTarget {
     fn name(&self) -> &'static str {
@@ -76,7 +72,7 @@ impl Task for SlideBlockToColorTarget {
         // until the cube pushed ahead of the pads' front faces has its centre over the green
         // square's. RLBench starts at the cube's mid-height and sinks to 8 mm during the push;
         // with a kinematic arm that sinking presses the cube into the table, so the height stays.
-        let z = 0.010 + PAD_BOTTOM_BELOW_TCP;
+        let z = 0.010 + PAD_BELOW_TCP;
         let start = [BLOCK[0], BLOCK[1] - 0.077, z];
         let end = [BLOCK[0], green[1] - BLOCK_HALF - PAD_HALF_WIDTH, z];
         Ok(Scene {
