@@ -54,12 +54,15 @@ enum Command {
     },
     /// List the tasks, one per line with a short description.
     Tasks,
-    /// Run a task's scripted demonstration with the real planner and physics.
+    /// Run a task's scripted demonstration in the episode environment (planner and physics).
     RunDemo {
         #[arg(long)]
         task: String,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// A variation index, or "all".
+        #[arg(long, default_value = "0")]
+        variation: String,
     },
     /// Record scripted demonstrations as MCAP files (one per successful episode).
     Demos {
@@ -72,6 +75,9 @@ enum Command {
         seed: u64,
         #[arg(long, default_value = "train")]
         split: String,
+        /// A variation index, or "all" (episode i records variation i modulo the count).
+        #[arg(long, default_value = "0")]
+        variation: String,
         #[arg(long)]
         out: PathBuf,
         /// A dense frame every this many physics steps while the arm moves (240 Hz physics).
@@ -106,12 +112,16 @@ enum Command {
         /// Task names, comma separated (default: every implemented task).
         #[arg(long, value_delimiter = ',')]
         task: Vec<String>,
-        /// scripted, random, or transporter:CKPT (one checkpoint folder per task: CKPT/TASK,
-        /// or CKPT itself when evaluating one task).
+        /// scripted, random, replay:DEMOS (the keyframes PerAct's heuristic finds in demos
+        /// recorded with `kt demos --split test` on the same seeds), or transporter:CKPT (one
+        /// checkpoint folder per task: CKPT/TASK, or CKPT itself when evaluating one task).
         #[arg(long, default_value = "scripted")]
         policy: String,
         #[arg(long, default_value_t = 25)]
         episodes: u64,
+        /// A variation index, or "all" (episode i runs variation i modulo the count).
+        #[arg(long, default_value = "0")]
+        variation: String,
         /// Base seed of the test episodes (test seeds are disjoint from training seeds).
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -170,10 +180,16 @@ enum BenchWhat {
         #[arg(long, default_value_t = 5)]
         repeats: usize,
     },
-    /// Scripted-demo success and wall time per task over seeds 0..N.
+    /// Scripted-demo success and wall time per task (and variation) over seeds 0..N.
     Tasks {
         #[arg(long, default_value_t = 100)]
         seeds: u64,
+        /// Task names, comma separated (default: every task).
+        #[arg(long, value_delimiter = ',')]
+        task: Vec<String>,
+        /// A variation index, or "all" (one row per variation).
+        #[arg(long, default_value = "0")]
+        variation: String,
     },
     /// IK, collision checks, planning and physics stepping.
     World {
@@ -200,12 +216,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Render { task, seed, size, out } => render(task, seed, size, out),
         Command::Tasks => {
             for t in tasks::all() {
-                println!("{:<30} {}", t.name(), t.description());
+                println!("{:<30} {:>3} variations  {}", t.name(), t.variation_count(), t.description());
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::RunDemo { task, seed } => run_demo(&task, seed),
-        Command::Eval { task, policy, episodes, seed, out, resume, shard, shards } => {
+        Command::RunDemo { task, seed, variation } => run_demo(&task, seed, &variation),
+        Command::Eval { task, policy, episodes, variation, seed, out, resume, shard, shards } => {
             // Without --out, results go to a folder named after the run, and a rerun of the
             // same command continues (or just re-summarizes) it.
             let (out, resume) = match out {
@@ -213,10 +229,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 None => {
                     let name: String =
                         policy.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
-                    (PathBuf::from("eval-results").join(format!("{name}_seed{seed}_{episodes}ep")), true)
+                    let v = if variation == "0" { String::new() } else { format!("_v{variation}") };
+                    (PathBuf::from("eval-results").join(format!("{name}_seed{seed}_{episodes}ep{v}")), true)
                 }
             };
-            eval(&task, &policy, episodes, seed, &out, resume, shard, shards)
+            let variations = harness::eval::Variations::parse(&variation).map_err(anyhow::Error::msg)?;
+            eval(&task, &policy, episodes, variations, seed, &out, resume, shard, shards)
         }
         Command::Results { what: ResultsWhat::Merge { dirs, out } } => {
             let refs: Vec<&std::path::Path> = dirs.iter().map(|d| d.as_path()).collect();
@@ -224,15 +242,19 @@ fn run(cli: Cli) -> Result<ExitCode> {
             print!("{}", s.markdown());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Demos { task, episodes, seed, split, out, dense_every, size } => {
-            demos(&task, episodes, seed, &split, &out, dense_every, size)
+        Command::Demos { task, episodes, seed, split, variation, out, dense_every, size } => {
+            let variations = harness::eval::Variations::parse(&variation).map_err(anyhow::Error::msg)?;
+            demos(&task, episodes, seed, &split, variations, &out, dense_every, size)
         }
         Command::Bench { what: BenchWhat::Render { size, frames } } => {
             let rows = harness::bench::render_benchmarks(size, frames.max(1)).map_err(|e| anyhow::anyhow!("{e}"))?;
             print!("{}", harness::bench::format_table(&rows));
             Ok(ExitCode::SUCCESS)
         }
-        Command::Bench { what: BenchWhat::Tasks { seeds } } => bench_tasks(seeds),
+        Command::Bench { what: BenchWhat::Tasks { seeds, task, variation } } => {
+            let variations = harness::eval::Variations::parse(&variation).map_err(anyhow::Error::msg)?;
+            bench_tasks(seeds, &task, variations)
+        }
         Command::Bench { what: BenchWhat::Policy { config, timings, repeats } } => {
             bench_policy(&config, timings, repeats.max(1))
         }
@@ -393,7 +415,7 @@ fn pick_demo(seed: u64) -> Result<ExitCode> {
 
 fn render(task: Option<String>, seed: u64, size: u32, out: PathBuf) -> Result<ExitCode> {
     let world = match task {
-        Some(name) => harness::task::instantiate(tasks::by_name(&name)?.as_ref(), seed)?.world,
+        Some(name) => harness::task::instantiate(tasks::by_name(&name)?.as_ref(), seed, 0)?.world,
         None => scenarios::render_scene(seed)?,
     };
     let cameras = harness::camera::rlbench_cameras(size, size);
@@ -427,67 +449,116 @@ fn render(task: Option<String>, seed: u64, size: u32, out: PathBuf) -> Result<Ex
     Ok(ExitCode::SUCCESS)
 }
 
-fn run_demo(name: &str, seed: u64) -> Result<ExitCode> {
-    let task = tasks::by_name(name)?;
-    let t = Instant::now();
-    let mut inst = harness::task::instantiate(task.as_ref(), seed)?;
-    println!(
-        "{name} seed {seed}: scene built in {:.0} ms ({} resamples), {} scripted keyframes",
-        t.elapsed().as_secs_f64() * 1e3,
-        inst.resamples,
-        inst.demo.len()
-    );
-    let names: Vec<String> = inst.demo.iter().map(|s| s.name.clone()).collect();
-    let t = Instant::now();
-    let result = inst.run_demo(&mut |i, r| {
-        println!(
-            "  {:>2} {:<28} {:?}{}  ({} steps, plan {:.1} ms{}{})",
-            i + 1,
-            names[i],
-            r.outcome,
-            if r.detail.is_empty() { String::new() } else { format!(": {}", r.detail) },
-            r.steps,
-            r.plan_wall_seconds * 1e3,
-            if r.attached.is_empty() { String::new() } else { format!(", grasped {}", r.attached.join(", ")) },
-            if r.released.is_empty() { String::new() } else { format!(", released {}", r.released.join(", ")) },
-        );
-    });
-    println!(
-        "conditions after {} keyframes ({:.2} s wall, {:.1} s simulated):",
-        result.keyframes_used,
-        t.elapsed().as_secs_f64(),
-        inst.world.time()
-    );
-    println!("{}", result.evaluation);
-    Ok(if result.success { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+/// Prints each step of a scripted episode as it runs.
+struct StepPrinter {
+    names: Vec<String>,
 }
 
-fn bench_tasks(seeds: u64) -> Result<ExitCode> {
-    let mut rows = Vec::new();
-    for task in tasks::all() {
-        let (mut ok, mut wall, mut keyframes, mut failed) = (0usize, 0.0f64, 0usize, Vec::new());
-        for seed in 0..seeds {
-            let t = Instant::now();
-            let mut inst = harness::task::instantiate(task.as_ref(), seed)?;
-            let r = inst.run_demo(&mut |_, _| {});
-            wall += t.elapsed().as_secs_f64();
-            keyframes += r.keyframes_used;
-            if r.success {
-                ok += 1;
-            } else {
-                failed.push(seed.to_string());
-            }
+impl harness::env::StepHooks for StepPrinter {}
+
+impl harness::env::RolloutHooks for StepPrinter {
+    fn reset(&mut self, env: &harness::env::Env, _: &harness::observation::Observation) {
+        if let Some(e) = env.episode() {
+            self.names = e.demo.iter().map(|s| s.name.clone()).collect();
+            println!(
+                "{} seed {} variation {} (\"{}\"): {} resamples, {} scripted keyframes",
+                e.task,
+                e.seed,
+                e.variation,
+                e.descriptions.first().map_or("", |d| d.as_str()),
+                e.resamples,
+                e.demo.len()
+            );
         }
-        eprintln!("{}: {ok}/{seeds}", task.name());
-        rows.push(harness::bench::BenchRow {
-            name: task.name().to_string(),
-            value: format!("{ok}/{seeds}, {:.1} ms/demo", wall / seeds as f64 * 1e3),
-            detail: format!(
-                "{:.1} keyframes per demo; failed seeds: {}",
-                keyframes as f64 / seeds as f64,
-                if failed.is_empty() { "none".to_string() } else { failed.join(" ") }
-            ),
-        });
+    }
+
+    fn step(&mut self, _: &harness::env::Env, _: &harness::Keyframe, r: &harness::env::StepResult) {
+        let i = r.info.step - 1;
+        let Some(rep) = &r.info.report else { return };
+        println!(
+            "  {:>2} {:<28} {}{}  ({} steps, plan {:.1} ms{}{}){}",
+            i + 1,
+            self.names.get(i).map_or("", |n| n.as_str()),
+            rep.outcome.name(),
+            if rep.detail.is_empty() { String::new() } else { format!(": {}", rep.detail) },
+            rep.steps,
+            rep.plan_wall_seconds * 1e3,
+            if rep.attached.is_empty() { String::new() } else { format!(", grasped {}", rep.attached.join(", ")) },
+            if rep.released.is_empty() { String::new() } else { format!(", released {}", rep.released.join(", ")) },
+            if r.reward > 0.0 { "  -> success" } else { "" },
+        );
+    }
+}
+
+fn run_demo(name: &str, seed: u64, variation: &str) -> Result<ExitCode> {
+    use harness::env::{rollout, Env, EnvConfig};
+    let task = tasks::by_name(name)?;
+    let variations: Vec<usize> = match harness::eval::Variations::parse(variation).map_err(anyhow::Error::msg)? {
+        harness::eval::Variations::One(v) => vec![v],
+        harness::eval::Variations::All => (0..task.variation_count()).collect(),
+    };
+    let mut env = Env::new(task, EnvConfig { render: false, ..Default::default() });
+    let mut all_ok = true;
+    for v in variations {
+        let t = Instant::now();
+        let run = rollout(&mut env, &mut harness::eval::ScriptedPolicy::default(), seed, v, &mut StepPrinter { names: Vec::new() });
+        let info = &run.info;
+        if info.failure == Some(harness::env::Failure::InfeasibleScene) {
+            bail!("{}", info.detail);
+        }
+        println!(
+            "conditions after {} keyframes ({:.2} s wall, {:.1} s simulated):",
+            run.steps.len(),
+            t.elapsed().as_secs_f64(),
+            env.world().map_or(0.0, |w| w.time())
+        );
+        println!("{}", info.evaluation);
+        if let Some(f) = info.failure.filter(|_| !run.success) {
+            println!("  ended: {f}{}", if info.detail.is_empty() { String::new() } else { format!(" ({})", info.detail) });
+        }
+        all_ok &= run.success;
+    }
+    Ok(if all_ok { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+fn bench_tasks(seeds: u64, names: &[String], variations: harness::eval::Variations) -> Result<ExitCode> {
+    use harness::env::{rollout, Env, EnvConfig, NoRolloutHooks};
+    let task_list = if names.is_empty() {
+        tasks::all()
+    } else {
+        names.iter().map(|n| tasks::by_name(n)).collect::<Result<Vec<_>, _>>()?
+    };
+    let mut rows = Vec::new();
+    for task in task_list {
+        let vs: Vec<usize> = match variations {
+            harness::eval::Variations::One(v) => vec![v],
+            harness::eval::Variations::All => (0..task.variation_count()).collect(),
+        };
+        let mut env = Env::new(task.clone(), EnvConfig { render: false, ..Default::default() });
+        for v in vs {
+            let (mut ok, mut wall, mut keyframes, mut failed) = (0usize, 0.0f64, 0usize, Vec::new());
+            for seed in 0..seeds {
+                let t = Instant::now();
+                let r = rollout(&mut env, &mut harness::eval::ScriptedPolicy::default(), seed, v, &mut NoRolloutHooks);
+                wall += t.elapsed().as_secs_f64();
+                keyframes += r.steps.len();
+                if r.success {
+                    ok += 1;
+                } else {
+                    failed.push(format!("{seed} ({})", r.info.failure.map_or("?", |f| f.name())));
+                }
+            }
+            eprintln!("{} variation {v}: {ok}/{seeds}", task.name());
+            rows.push(harness::bench::BenchRow {
+                name: format!("{} v{v}", task.name()),
+                value: format!("{ok}/{seeds}, {:.1} ms/demo", wall / seeds.max(1) as f64 * 1e3),
+                detail: format!(
+                    "{:.1} keyframes per demo; failed seeds: {}",
+                    keyframes as f64 / seeds.max(1) as f64,
+                    if failed.is_empty() { "none".to_string() } else { failed.join(", ") }
+                ),
+            });
+        }
     }
     print!("{}", harness::bench::format_table(&rows));
     Ok(ExitCode::SUCCESS)
@@ -498,11 +569,13 @@ fn git_commit() -> String {
     env!("KT_GIT_COMMIT").to_string()
 }
 
+#[allow(clippy::too_many_arguments)]
 fn demos(
     name: &str,
     episodes: u64,
     seed: u64,
     split: &str,
+    variations: harness::eval::Variations,
     out: &std::path::Path,
     dense_every: usize,
     size: u32,
@@ -524,13 +597,19 @@ fn demos(
     }
     let config = DemoConfig { image_size: size, dense_every };
     let commit = git_commit();
-    let jobs: Vec<(u64, u64, PathBuf)> = (0..episodes)
+    if let harness::eval::Variations::One(v) = variations {
+        if v >= task.variation_count() {
+            bail!("{name} has variations 0 to {} (got {v})", task.variation_count() - 1);
+        }
+    }
+    let jobs: Vec<(u64, u64, usize, PathBuf)> = (0..episodes)
         .map(|i| {
             let s = split.episode_seed(seed, i);
-            (i, s, dir.join(format!("{}_{:04}_seed_{s}.mcap", split.name(), i)))
+            let v = variations.of_episode(task.as_ref(), i);
+            (i, s, v, dir.join(format!("{}_{:04}_v{v}_seed_{s}.mcap", split.name(), i)))
         })
         .collect();
-    let (existing, pending): (Vec<_>, Vec<_>) = jobs.into_iter().partition(|(_, _, p)| p.exists());
+    let (existing, pending): (Vec<_>, Vec<_>) = jobs.into_iter().partition(|(_, _, _, p)| p.exists());
     let bar = indicatif::ProgressBar::new(pending.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -546,14 +625,14 @@ fn demos(
     let t = Instant::now();
     let results: Vec<(u64, u64, Result<u64, String>)> = pending
         .par_iter()
-        .map(|(i, s, path)| {
+        .map(|(i, s, v, path)| {
             let r = RENDERER.with(|cell| -> Result<u64, String> {
                 let mut slot = cell.borrow_mut();
                 if slot.is_none() {
                     *slot = Some(harness::render::Renderer::new(size, size, 4).map_err(|e| e.to_string())?);
                 }
                 let renderer = slot.as_mut().expect("renderer just made");
-                let ep = record_episode(task.as_ref(), *s, split, &config, renderer).map_err(|e| e.to_string())?;
+                let ep = record_episode(task.clone(), *s, *v, split, &config, renderer).map_err(|e| e.to_string())?;
                 if !ep.success {
                     return Err(ep.failure.unwrap_or_else(|| "failed".into()));
                 }
@@ -796,14 +875,16 @@ fn eval(
     task_names: &[String],
     policy_spec: &str,
     episodes: u64,
+    variations: harness::eval::Variations,
     seed: u64,
     out: &std::path::Path,
     resume: bool,
     shard: Option<String>,
     shards: Option<u64>,
 ) -> Result<ExitCode> {
-    use harness::eval::{run_batch, BatchOptions, RandomPolicy, RunInfo, ScriptedPolicy, Shard};
-    let task_list: Vec<Box<dyn harness::task::Task>> = if task_names.is_empty() {
+    use harness::eval::{run_batch, BatchOptions, RandomPolicy, ReplayPolicy, RunInfo, ScriptedPolicy, Shard};
+    use std::sync::Arc;
+    let task_list: Vec<Arc<dyn harness::task::Task>> = if task_names.is_empty() {
         tasks::all()
     } else {
         task_names.iter().map(|n| tasks::by_name(n)).collect::<Result<_, _>>()?
@@ -812,11 +893,16 @@ fn eval(
         Some(s) => Some(Shard::parse(&s).map_err(anyhow::Error::msg)?),
         None => Shard::from_env(shards).map_err(anyhow::Error::msg)?,
     };
-    let options = BatchOptions { episodes, base_seed: seed, shard, resume, ..Default::default() };
+    if let harness::eval::Variations::One(v) = variations {
+        if let Some(t) = task_list.iter().find(|t| v >= t.variation_count()) {
+            bail!("{} has variations 0 to {} (got {v})", t.name(), t.variation_count() - 1);
+        }
+    }
+    let options = BatchOptions { episodes, base_seed: seed, variations, shard, resume, ..Default::default() };
     let mut total = Vec::new();
     let start = Instant::now();
     // One run per policy instance: the transporter has one checkpoint per task.
-    let groups: Vec<(Vec<Box<dyn harness::task::Task>>, Box<dyn harness::policy::Policy>, serde_json::Value)> =
+    let groups: Vec<(Vec<Arc<dyn harness::task::Task>>, Box<dyn harness::policy::Policy>, serde_json::Value)> =
         if let Some(ckpt) = policy_spec.strip_prefix("transporter:") {
             let root = std::path::Path::new(ckpt);
             let mut g = Vec::new();
@@ -840,7 +926,14 @@ fn eval(
             let p: Box<dyn harness::policy::Policy> = match policy_spec {
                 "scripted" => Box::new(ScriptedPolicy::default()),
                 "random" => Box::new(RandomPolicy::default()),
-                other => bail!("unknown policy \"{other}\": use scripted, random or transporter:CKPT"),
+                other if other.starts_with("replay:") => {
+                    let dir = std::path::Path::new(&other["replay:".len()..]);
+                    if !dir.is_dir() {
+                        bail!("replay:{}: not a folder of demo files", dir.display());
+                    }
+                    Box::new(ReplayPolicy::new(dir))
+                }
+                other => bail!("unknown policy \"{other}\": use scripted, random, replay:DEMOS or transporter:CKPT"),
             };
             vec![(task_list, p, serde_json::json!({}))]
         };
@@ -854,6 +947,7 @@ fn eval(
             episodes,
             base_seed: seed,
             split: "test".into(),
+            variation: variations.name(),
             max_keyframes: options.max_keyframes,
             git_commit: git_commit(),
             config,
@@ -874,7 +968,7 @@ fn eval(
                 "{} {}: {}",
                 r.task,
                 r.index,
-                if r.success { "success".to_string() } else { r.failure.clone().unwrap_or_default() }
+                if r.success { "success".to_string() } else { r.failure.map(|f| f.name().to_string()).unwrap_or_default() }
             ));
             bar.inc(1);
         })

@@ -95,7 +95,7 @@ impl Policy for Crashing {
     fn needs_images(&self) -> bool {
         false
     }
-    fn act(&mut self, o: &harness::demo::Observation) -> Result<harness::Keyframe, String> {
+    fn act(&mut self, o: &harness::observation::Observation) -> Result<harness::Keyframe, String> {
         if self.seed == self.crash_seed {
             panic!("injected failure");
         }

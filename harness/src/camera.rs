@@ -82,7 +82,8 @@ impl CameraSpec {
 
 /// RLBench's four cameras at `width` x `height`. Poses are the stored RLBench extrinsics; the
 /// wrist camera sits 9.2 cm behind and 5 cm beside the tool centre, looking along the tool
-/// axis tilted 5 degrees towards the fingers.
+/// axis tilted 5 degrees towards the fingers, with the tool's -x axis (the side the camera
+/// sits on) up in the image, as RLBench's `cam_wrist` is mounted.
 pub fn rlbench_cameras(width: u32, height: u32) -> Vec<CameraSpec> {
     let deg = std::f64::consts::PI / 180.0;
     let world = |name: &str, p: [f64; 3], axis: [f64; 3], sensor_y: [f64; 3], fov: f64, far: f64| CameraSpec {
@@ -98,7 +99,7 @@ pub fn rlbench_cameras(width: u32, height: u32) -> Vec<CameraSpec> {
     let wrist_axis = DQuat::from_rotation_y(5.0 * deg) * DVec3::Z;
     let wrist = CameraSpec {
         name: "wrist".into(),
-        mount: Mount::Tool(look_pose(wrist_offset, wrist_axis, DVec3::X)),
+        mount: Mount::Tool(look_pose(wrist_offset, wrist_axis, -DVec3::X)),
         fov: 60.0 * deg,
         near: 0.01,
         far: 3.5,

@@ -10,13 +10,16 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Motion {
     /// Collision-aware: a direct joint-space move if it is free, else RRT-connect.
     Planned,
     /// A straight line of the tool centre in Cartesian space.
     Linear,
+    /// A straight line if one is free, else planned: PyRep's `get_path`, which RLBench's
+    /// `EndEffectorPoseViaPlanning` uses for every policy action.
+    LinearOrPlanned,
 }
 
 /// A keyframe action: where the tool centre goes, what the gripper does on arrival, and
@@ -42,21 +45,40 @@ impl Keyframe {
 
 /// How a keyframe ended. Planner failures are kept apart from the rest because evaluations
 /// report success with and without them.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
+/// The one vocabulary of step outcomes, in episode records, demo files and reports alike.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub enum Outcome {
+    #[serde(rename = "reached")]
     Reached,
-    /// The step monitor asked to stop (the task succeeded mid-motion).
+    /// The step monitor stopped the arm early (the task succeeded mid-motion); the gripper
+    /// action still ran.
+    #[serde(rename = "stopped_at_success")]
     Stopped,
+    #[serde(rename = "outside_workspace")]
     OutsideWorkspace,
+    #[serde(rename = "no_ik")]
     NoIkSolution,
+    #[serde(rename = "planner_failure")]
     PlannerFailure,
+    #[serde(rename = "physics_instability")]
     PhysicsInstability,
 }
 
 impl Outcome {
     pub fn is_failure(self) -> bool {
         !matches!(self, Outcome::Reached | Outcome::Stopped)
+    }
+
+    /// The serialized name (`reached`, `planner_failure`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Reached => "reached",
+            Outcome::Stopped => "stopped_at_success",
+            Outcome::OutsideWorkspace => "outside_workspace",
+            Outcome::NoIkSolution => "no_ik",
+            Outcome::PlannerFailure => "planner_failure",
+            Outcome::PhysicsInstability => "physics_instability",
+        }
     }
 }
 
@@ -183,6 +205,10 @@ impl World {
             let result = match motion {
                 Motion::Planned => self.plan_joint_space(&checker, &start, &goals, &mut rng),
                 Motion::Linear => self.plan_linear(&checker, &start, target),
+                Motion::LinearOrPlanned => self.plan_linear(&checker, &start, target).or_else(|line| {
+                    self.plan_joint_space(&checker, &start, &goals, &mut rng)
+                        .map_err(|planned| format!("{line}; planned: {planned}"))
+                }),
             };
             match result {
                 Ok(path) => {
@@ -312,8 +338,11 @@ impl World {
         Some(first)
     }
 
-    /// Runs one keyframe: plan, move (calling `monitor` after every physics step; `Stop` ends
-    /// the keyframe at once), then actuate the gripper.
+    /// Runs one keyframe: plan, move (calling `monitor` after every physics step of the arm's
+    /// path; `Stop` ends the arm's motion there), then actuate the gripper, as RLBench's
+    /// `MoveArmThenGripper` does even when the arm stopped early. Nothing is monitored while
+    /// the fingers move: RLBench checks success only along the arm's path and after the whole
+    /// gripper action, which is the caller's to check.
     pub fn execute_keyframe(
         &mut self,
         kf: &Keyframe,
@@ -372,13 +401,13 @@ impl World {
             }
             if monitor(self) == StepControl::Stop {
                 report.outcome = Outcome::Stopped;
-                return report;
+                // The arm halts where it is, as a PyRep path stops being stepped.
+                let q = self.arm_q().to_vec();
+                self.command(&q, &vec![0.0; q.len()], gripper);
+                break;
             }
         }
-        let mut observe = |w: &World| {
-            monitor(w);
-        };
-        match self.actuate_gripper(kf.gripper_open, &mut observe) {
+        match self.actuate_gripper(kf.gripper_open, &mut |_| {}) {
             Ok(g) => {
                 report.steps += g.steps;
                 report.attached = g.attached.iter().map(|&o| self.objects[o].name.clone()).collect();

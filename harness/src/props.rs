@@ -101,7 +101,7 @@ impl World {
     /// Places `prop` with its root link at `pose`. With `fixed_base` the root does not move.
     /// Links named in `graspable` may be attached by the gripper. `colors` overrides the colour
     /// of named links.
-    pub fn add_prop(
+    pub(crate) fn add_prop(
         &mut self,
         name: &str,
         prop: &PropModel,

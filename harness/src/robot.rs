@@ -10,12 +10,59 @@ use crate::ur5_ik::ArmIk;
 use crate::urdf::{load_urdf, LoadOptions};
 use std::path::{Path, PathBuf};
 
-/// The `scenes/` folder: `KT_SCENES` if set, else the one in this source tree.
+mod embedded {
+    include!(concat!(env!("OUT_DIR"), "/embedded_scenes.rs"));
+}
+
+/// The `scenes/` folder: `KT_SCENES` if set; else a `scenes/` folder beside the executable (or
+/// in `../share/kt/` from it), as an install lays it out; else the copy embedded in this
+/// library at build time, written once to a folder under the system's temporary directory
+/// named after its contents.
 pub fn scenes_dir() -> PathBuf {
-    match std::env::var_os("KT_SCENES") {
-        Some(p) => PathBuf::from(p),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("scenes"),
+    if let Some(p) = std::env::var_os("KT_SCENES") {
+        return PathBuf::from(p);
     }
+    if let Some(dir) = std::env::current_exe().ok().and_then(|e| e.parent().map(Path::to_path_buf)) {
+        for candidate in [dir.join("scenes"), dir.join("..").join("share").join("kt").join("scenes")] {
+            if candidate.join(UR5_URDF).is_file() {
+                return candidate;
+            }
+        }
+    }
+    embedded_scenes_dir().clone()
+}
+
+fn embedded_scenes_dir() -> &'static PathBuf {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        // FNV-1a over names and contents: a new build with other scenes gets another folder.
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for (name, bytes) in embedded::FILES {
+            for b in name.as_bytes().iter().chain(bytes.iter()) {
+                h = (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+        let dir = std::env::temp_dir().join(format!("kt-scenes-{h:016x}"));
+        if !dir.join(UR5_URDF).is_file() {
+            // Written under a temporary name and renamed, so a concurrent process never sees
+            // half a folder; a loser of the race finds the folder there and keeps it.
+            let tmp = std::env::temp_dir().join(format!("kt-scenes-{h:016x}.{}", std::process::id()));
+            let write = || -> std::io::Result<()> {
+                for (name, bytes) in embedded::FILES {
+                    let path = tmp.join(name);
+                    if let Some(parent) = path.parent() {
+                        std::fs::create_dir_all(parent)?;
+                    }
+                    std::fs::write(path, bytes)?;
+                }
+                Ok(())
+            };
+            if write().is_ok() && std::fs::rename(&tmp, &dir).is_err() {
+                let _ = std::fs::remove_dir_all(&tmp);
+            }
+        }
+        dir
+    })
 }
 
 pub const UR5_URDF: &str = "ur5/ur5.urdf";
@@ -59,8 +106,22 @@ pub struct Robot {
 
 impl Robot {
     /// The built-in UR5 with a Robotiq 2F-85, from `scenes/`.
+    /// The built-in UR5 with its gripper. The URDF files are parsed once per process (per
+    /// scenes folder); later calls clone the parsed robot.
     pub fn ur5_robotiq() -> Result<Self, LoadError> {
+        type Cache = std::sync::Mutex<Vec<(PathBuf, Robot)>>;
+        static CACHE: std::sync::OnceLock<Cache> = std::sync::OnceLock::new();
         let dir = scenes_dir();
+        let cache = CACHE.get_or_init(Default::default);
+        if let Some((_, r)) = cache.lock().unwrap_or_else(|p| p.into_inner()).iter().find(|(d, _)| *d == dir) {
+            return Ok(r.clone());
+        }
+        let robot = Self::load_ur5_robotiq(&dir)?;
+        cache.lock().unwrap_or_else(|p| p.into_inner()).push((dir, robot.clone()));
+        Ok(robot)
+    }
+
+    fn load_ur5_robotiq(dir: &Path) -> Result<Self, LoadError> {
         let options = LoadOptions::default();
         let arm = load_urdf(&dir.join(UR5_URDF), &options)?;
         let gripper = load_urdf(&dir.join(GRIPPER_URDF), &options)?;

@@ -1,14 +1,14 @@
-//! The `Task` trait, task placement and scene feasibility, and running keyframes against a
-//! task's success checks.
+//! The `Task` trait, its variations, task placement and scene feasibility. Episodes run in
+//! [`crate::env::Env`].
 
 use crate::conditions::{evaluate, Check, Evaluation};
 use crate::error::LoadError;
-use crate::execute::{Keyframe, KeyframeReport, Outcome, StepControl};
+use crate::execute::Keyframe;
 use crate::math::{DPose3, DQuat, DVec3};
+use crate::scene::SceneBuilder;
 use crate::world::{World, TABLE_TOP};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
 use std::fmt;
 
 /// RLBench's episode limit (rlbench18.md 1.7).
@@ -31,10 +31,12 @@ impl DemoStep {
     }
 }
 
-/// What a task adds to a world: its success checks and its scripted demonstration.
+/// What a task adds to a world: its success checks, its scripted demonstration, and the
+/// variation's language goals (RLBench's `init_episode` return value).
 pub struct Scene {
     pub checks: Vec<Check>,
     pub demo: Vec<DemoStep>,
+    pub descriptions: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -51,6 +53,11 @@ pub enum TaskError {
         name: String,
         known: Vec<String>,
     },
+    UnknownVariation {
+        task: String,
+        variation: usize,
+        count: usize,
+    },
 }
 
 impl fmt::Display for TaskError {
@@ -62,6 +69,9 @@ impl fmt::Display for TaskError {
             }
             TaskError::UnknownTask { name, known } => {
                 write!(f, "unknown task \"{name}\" (known: {})", known.join(", "))
+            }
+            TaskError::UnknownVariation { task, variation, count } => {
+                write!(f, "task {task} has variations 0 to {} (got {variation})", count - 1)
             }
         }
     }
@@ -85,9 +95,20 @@ pub trait Task: Send + Sync {
     fn yaw_range(&self) -> (f64, f64) {
         (-std::f64::consts::PI, std::f64::consts::PI)
     }
-    /// Adds the task's objects to `world` with the task frame at `t`, drawing its own
-    /// randomization from `rng`.
-    fn build(&self, world: &mut World, t: &DPose3, rng: &mut ChaCha8Rng) -> Result<Scene, TaskError>;
+    /// How many variations RLBench defines for the task (`variation_count`).
+    fn variation_count(&self) -> usize {
+        1
+    }
+    /// Adds the objects of `variation` (below [`Task::variation_count`]) with the task frame at
+    /// `t`, drawing the task's own randomization from `rng`.
+    fn build(
+        &self,
+        scene: &mut SceneBuilder,
+        t: &DPose3,
+        variation: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Scene, TaskError>;
+    /// The episode's step limit (policy actions).
     fn max_keyframes(&self) -> usize {
         MAX_KEYFRAMES
     }
@@ -97,32 +118,45 @@ pub trait Task: Send + Sync {
 pub struct TaskInstance {
     pub task: String,
     pub seed: u64,
+    pub variation: usize,
     pub world: World,
     pub checks: Vec<Check>,
     pub demo: Vec<DemoStep>,
+    /// The variation's language goals.
+    pub descriptions: Vec<String>,
     pub task_pose: DPose3,
     /// Scenes sampled before this feasible one was found (RLBench resamples too).
     pub resamples: usize,
 }
 
-/// A task pose: yaw drawn from the task's range, position uniform such that the rotated
-/// footprint lies inside the workspace rectangle (RLBench's `_place_task`).
-pub fn place_task(task: &dyn Task, rng: &mut ChaCha8Rng) -> DPose3 {
+/// Yaw draws before a placement gives up (RLBench's `SpawnBoundary.MAX_SAMPLES`).
+pub const PLACEMENT_TRIES: usize = 100;
+
+/// A task pose as RLBench's `_place_task` draws it: a yaw uniform in the task's range, redrawn
+/// until the footprint rotated by it fits strictly inside the workspace rectangle, then a
+/// position uniform over the places where it lies inside. `None` after [`PLACEMENT_TRIES`]
+/// yaws that do not fit (the caller resamples the scene).
+pub fn place_task(task: &dyn Task, rng: &mut ChaCha8Rng) -> Option<DPose3> {
     let (lo, hi) = task.footprint();
     let (ymin, ymax) = task.yaw_range();
-    let yaw = if ymax > ymin { rng.random_range(ymin..ymax) } else { ymin };
-    let (s, c) = yaw.sin_cos();
     let corners = [[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]];
-    let rotated: Vec<[f64; 2]> = corners.iter().map(|p| [c * p[0] - s * p[1], s * p[0] + c * p[1]]).collect();
-    let mut centre = [0.0; 2];
-    for a in 0..2 {
-        let (rmin, rmax) =
-            rotated.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[a]), h.max(p[a])));
-        let lo_c = WORKSPACE_CENTRE[a] - WORKSPACE_SIZE[a] / 2.0 - rmin;
-        let hi_c = WORKSPACE_CENTRE[a] + WORKSPACE_SIZE[a] / 2.0 - rmax;
-        centre[a] = if hi_c > lo_c { rng.random_range(lo_c..hi_c) } else { (lo_c + hi_c) / 2.0 };
+    for _ in 0..PLACEMENT_TRIES {
+        let yaw = if ymax > ymin { rng.random_range(ymin..ymax) } else { ymin };
+        let (s, c) = yaw.sin_cos();
+        let rotated: Vec<[f64; 2]> = corners.iter().map(|p| [c * p[0] - s * p[1], s * p[0] + c * p[1]]).collect();
+        let mut range = [(0.0, 0.0); 2];
+        for (a, r) in range.iter_mut().enumerate() {
+            let (rmin, rmax) =
+                rotated.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[a]), h.max(p[a])));
+            *r = (WORKSPACE_CENTRE[a] - WORKSPACE_SIZE[a] / 2.0 - rmin, WORKSPACE_CENTRE[a] + WORKSPACE_SIZE[a] / 2.0 - rmax);
+        }
+        if range.iter().any(|(l, h)| h <= l) {
+            continue;
+        }
+        let centre = range.map(|(l, h)| rng.random_range(l..h));
+        return Some(DPose3::from_parts(DVec3::new(centre[0], centre[1], TABLE_TOP), DQuat::from_rotation_z(yaw)));
     }
-    DPose3::from_parts(DVec3::new(centre[0], centre[1], TABLE_TOP), DQuat::from_rotation_z(yaw))
+    None
 }
 
 fn mix(seed: u64, k: u64) -> u64 {
@@ -135,18 +169,34 @@ fn mix(seed: u64, k: u64) -> u64 {
 /// Scenes sampled before giving up (RLBench retries `init_episode` 40 times).
 pub const MAX_RESAMPLES: usize = 40;
 
-/// Builds the episode for `seed`: samples the task pose and the task's randomization,
-/// resampling (deterministically) until every scripted keyframe is inside the workspace and
-/// has an IK solution, then lets objects settle for 10 steps.
-pub fn instantiate(task: &dyn Task, seed: u64) -> Result<TaskInstance, TaskError> {
+/// Builds the episode of `variation` for `seed`: samples the task pose and the task's
+/// randomization, resampling (deterministically) until every scripted keyframe is inside the
+/// workspace and has a plan, then lets objects settle for 10 steps.
+pub fn instantiate(task: &dyn Task, seed: u64, variation: usize) -> Result<TaskInstance, TaskError> {
+    if variation >= task.variation_count() {
+        return Err(TaskError::UnknownVariation {
+            task: task.name().to_string(),
+            variation,
+            count: task.variation_count(),
+        });
+    }
     let robot = crate::robot::Robot::ur5_robotiq()?;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    // The variation is mixed into the stream so two variations of one seed are two scenes.
+    let mut rng = ChaCha8Rng::seed_from_u64(mix(seed, 0x7661_7269 ^ variation as u64));
+    if variation == 0 {
+        // Variation 0 keeps the scenes it had before variations existed.
+        rng = ChaCha8Rng::seed_from_u64(seed);
+    }
     let mut last = String::new();
     for attempt in 0..MAX_RESAMPLES {
-        let mut world = World::new(robot.clone(), crate::world::WorldConfig::default(), mix(seed, attempt as u64));
-        let t = place_task(task, &mut rng);
+        let world = World::new(robot.clone(), crate::world::WorldConfig::default(), mix(seed, attempt as u64));
+        let Some(t) = place_task(task, &mut rng) else {
+            last = format!("the footprint fits the workspace at none of {PLACEMENT_TRIES} yaws");
+            continue;
+        };
+        let mut builder = SceneBuilder::new(world);
         // A crowded sample (objects that do not fit) is resampled like an unreachable one.
-        let Scene { mut checks, demo } = match task.build(&mut world, &t, &mut rng) {
+        let Scene { mut checks, demo, descriptions } = match task.build(&mut builder, &t, variation, &mut rng) {
             Ok(s) => s,
             Err(TaskError::Infeasible { last: why, .. }) => {
                 last = why;
@@ -154,6 +204,7 @@ pub fn instantiate(task: &dyn Task, seed: u64) -> Result<TaskInstance, TaskError
             }
             Err(e) => return Err(e),
         };
+        let mut world = builder.finish();
         match infeasible_step(&world, &demo) {
             Some(why) => {
                 last = why;
@@ -170,9 +221,11 @@ pub fn instantiate(task: &dyn Task, seed: u64) -> Result<TaskInstance, TaskError
                 return Ok(TaskInstance {
                     task: task.name().to_string(),
                     seed,
+                    variation,
                     world,
                     checks,
                     demo,
+                    descriptions,
                     task_pose: t,
                     resamples: attempt,
                 });
@@ -197,84 +250,14 @@ fn infeasible_step(world: &World, demo: &[DemoStep]) -> Option<String> {
     None
 }
 
-/// How an episode ended.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct EpisodeResult {
-    pub success: bool,
-    pub keyframes_used: usize,
-    pub reports: Vec<KeyframeReport>,
-    pub evaluation: Evaluation,
-    /// The outcome that ended a failed episode early (planner failure, no IK, ...), if any.
-    pub failure: Option<Outcome>,
-}
-
 impl TaskInstance {
+    /// Checks every success condition now (advancing latched ones).
     pub fn evaluate(&mut self) -> Evaluation {
         evaluate(&mut self.checks, &self.world)
     }
 
-    /// Executes keyframes, checking success after every physics step and after each
-    /// keyframe; stops at success, at a failed keyframe, or after `limit` keyframes.
-    pub fn run(
-        &mut self,
-        keyframes: impl IntoIterator<Item = Keyframe>,
-        limit: usize,
-        on_keyframe: &mut dyn FnMut(usize, &KeyframeReport),
-    ) -> EpisodeResult {
-        self.run_with(keyframes, limit, true, &mut |_| {}, on_keyframe)
-    }
-
-    /// [`TaskInstance::run`] with a hook on every physics step, and the choice to go on after
-    /// success (demo recording plays the whole script; success then means it was reached at
-    /// some check).
-    pub fn run_with(
-        &mut self,
-        keyframes: impl IntoIterator<Item = Keyframe>,
-        limit: usize,
-        stop_at_success: bool,
-        on_step: &mut dyn FnMut(&World),
-        on_keyframe: &mut dyn FnMut(usize, &KeyframeReport),
-    ) -> EpisodeResult {
-        let mut reports = Vec::new();
-        let mut evaluation = self.evaluate();
-        let mut reached = evaluation.success;
-        let mut failure = None;
-        if !(reached && stop_at_success) {
-            for (i, kf) in keyframes.into_iter().take(limit).enumerate() {
-                let Self { world, checks, .. } = self;
-                let report = world.execute_keyframe(&kf, &mut |w| {
-                    on_step(w);
-                    if evaluate(checks, w).success {
-                        reached = true;
-                    }
-                    if reached && stop_at_success {
-                        StepControl::Stop
-                    } else {
-                        StepControl::Continue
-                    }
-                });
-                on_keyframe(i, &report);
-                let failed = report.outcome.is_failure().then_some(report.outcome);
-                reports.push(report);
-                evaluation = self.evaluate();
-                reached |= evaluation.success;
-                if reached && stop_at_success {
-                    break;
-                }
-                if failed.is_some() {
-                    failure = failed;
-                    break;
-                }
-            }
-        }
-        evaluation.success = reached;
-        EpisodeResult { success: reached, keyframes_used: reports.len(), reports, evaluation, failure }
-    }
-
-    /// Runs the scripted demonstration.
-    pub fn run_demo(&mut self, on_keyframe: &mut dyn FnMut(usize, &KeyframeReport)) -> EpisodeResult {
-        let keyframes: Vec<Keyframe> = self.demo.iter().map(|s| s.keyframe.clone()).collect();
-        let limit = MAX_KEYFRAMES;
-        self.run(keyframes, limit, on_keyframe)
+    /// The scripted demonstration's keyframes.
+    pub fn demo_keyframes(&self) -> Vec<Keyframe> {
+        self.demo.iter().map(|s| s.keyframe.clone()).collect()
     }
 }

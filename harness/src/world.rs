@@ -175,11 +175,14 @@ impl std::fmt::Display for Instability {
 
 impl std::error::Error for Instability {}
 
+/// The one owner of simulation state. Once a [`SceneBuilder`](crate::scene::SceneBuilder) has
+/// built it, only physics steps and the robot's commanded motion change it: nothing outside
+/// this crate can set a pose or a velocity.
 pub struct World {
-    pub physics: PhysicsWorld,
+    pub(crate) physics: PhysicsWorld,
     pub robot: Robot,
     pub config: WorldConfig,
-    pub objects: Vec<SceneObject>,
+    pub(crate) objects: Vec<SceneObject>,
     pub(crate) held: Vec<Held>,
     arm_q: Vec<f64>,
     arm_qdot: Vec<f64>,
@@ -288,7 +291,7 @@ impl World {
         Ok(Self::new(Robot::ur5_robotiq()?, WorldConfig::default(), seed))
     }
 
-    pub fn add_object(&mut self, spec: ObjectSpec) -> ObjectId {
+    pub(crate) fn add_object(&mut self, spec: ObjectSpec) -> ObjectId {
         let id = self.objects.len();
         let builder = match spec.kind {
             // Kinematic links do not wake sleeping bodies they touch, so objects never sleep.
@@ -315,6 +318,16 @@ impl World {
             parts: spec.parts,
         });
         id
+    }
+
+    /// The scene's objects, in the order they were added (an [`ObjectId`] indexes this).
+    pub fn objects(&self) -> &[SceneObject] {
+        &self.objects
+    }
+
+    /// The rapier world, read-only.
+    pub fn physics(&self) -> &PhysicsWorld {
+        &self.physics
     }
 
     pub fn object_id(&self, name: &str) -> Option<ObjectId> {
@@ -377,7 +390,7 @@ impl World {
     }
 
     /// A visual-only marker (RLBench's non-collidable target squares): drawn, never touched.
-    pub fn add_marker(&mut self, geometry: Geometry, pose: DPose3, rgba: [f32; 4]) {
+    pub(crate) fn add_marker(&mut self, geometry: Geometry, pose: DPose3, rgba: [f32; 4]) {
         self.statics.push(StaticVisual { geometry, pose, rgba });
     }
 
@@ -385,9 +398,10 @@ impl World {
         self.table_colliders.contains(&c)
     }
 
-    /// Puts the arm at `q` at once. For building scenes only; motions go through
+    /// Puts the arm at `q` at once. For building scenes only (through
+    /// [`SceneBuilder`](crate::scene::SceneBuilder)); motions go through
     /// [`World::execute_keyframe`](crate::execute).
-    pub fn set_arm_configuration(&mut self, q: &[f64]) {
+    pub(crate) fn set_arm_configuration(&mut self, q: &[f64]) {
         self.arm_q = q.to_vec();
         self.arm_qdot = vec![0.0; q.len()];
         let poses = self.link_poses();

@@ -2,7 +2,7 @@
 
 use crate::data::{crop_at, scene_grid};
 use crate::train::Transporter;
-use harness::demo::Observation;
+use harness::observation::Observation;
 use harness::execute::{Keyframe, Motion};
 use harness::voxel::SCENE_MIN;
 
@@ -29,7 +29,7 @@ impl TransporterPolicy {
             pose,
             gripper_open: if open { 1.0 } else { 0.0 },
             ignore_collisions: ignore,
-            motion: Motion::Planned,
+            motion: Motion::LinearOrPlanned,
         }
     }
 }

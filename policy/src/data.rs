@@ -4,7 +4,8 @@
 use crate::config::KeyframeTransporterConfig;
 use crate::sampling::inhand_crop;
 use crate::train::{TrainSample, Transporter};
-use harness::demo::{Observation, Sample};
+use harness::demo::Sample;
+use harness::observation::Observation;
 use harness::math::DPose3;
 use harness::pointcloud::PointCloud;
 use harness::voxel::{VoxelGrid, CH_OCCUPANCY, SCENE_MAX, SCENE_MIN};

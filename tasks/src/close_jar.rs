@@ -1,13 +1,16 @@
-//! close_jar: put the lid on the red jar.
+//! close_jar: put the lid on the jar of the variation's colour.
 //!
 //! **The task.** Two open jars and a lid stand on the table; the robot picks up the lid, puts
-//! it on the red jar, gives it a quarter twist and lets go (RLBench variation 0: the red jar).
+//! it on the target jar, gives it a quarter twist and lets go. RLBench's 20 variations name the
+//! target jar's colour by the colour list (variation v: colour v, 0 red); the target is the
+//! first jar in even variations and the second in odd ones, as RLBench's `jars[v % 2]`.
 //!
-//! **Randomized.** The task yaw in [-0.6 pi, 0.6 pi] and position; both jars' places in a
-//! 0.33 x 0.37 m area (yaw +-180 deg, not overlapping); the other jar's colour (any but red).
-//! The lid stands at a fixed place of the task frame.
+//! **Randomized.** The task yaw in [-0.6 pi, 0.6 pi] and position; both jars placed by the spawn
+//! rules in a 0.333 x 0.373 m boundary (yaw +-180 deg, not overlapping, centres 1 cm apart at
+//! least); the other jar's colour (any but the target's). The lid stands at a fixed place of
+//! the task frame.
 //!
-//! **Success.** The lid overlaps a 5 x 5 x 2 cm box straddling the red jar's rim, and the
+//! **Success.** The lid overlaps a 5 x 5 x 2 cm box straddling the target jar's rim, and the
 //! gripper holds nothing. The lid only has to sit on the jar: there is no thread.
 //!
 //! RLBench's lid weighs 1.0 kg; here it is 0.1 kg, a plausible plastic lid (it is carried
@@ -15,14 +18,15 @@
 
 use crate::colors;
 use crate::frames::{grip, top_down};
-use crate::sampling::{spawn, SpawnArea};
+use crate::sampling::{Boundary, Footprint, Spawner, FULL_TURN};
 use harness::conditions::{Check, Condition, Region};
 use harness::execute::Keyframe;
 use harness::geometry::Geometry;
 use harness::math::{DPose3, DQuat, DVec3};
 use harness::props::PropModel;
+use harness::scene::SceneBuilder;
 use harness::task::{DemoStep, Scene, Task, TaskError};
-use harness::world::{BodyKind, ObjectSpec, World};
+use harness::world::{BodyKind, ObjectSpec};
 use rand_chacha::ChaCha8Rng;
 
 pub struct CloseJar;
@@ -39,7 +43,7 @@ impl Task for CloseJar {
     }
 
     fn description(&self) -> &'static str {
-        "put the lid on the red jar"
+        "put the lid on the jar of the named colour"
     }
 
     fn footprint(&self) -> ([f64; 2], [f64; 2]) {
@@ -50,23 +54,28 @@ impl Task for CloseJar {
         (-0.6 * std::f64::consts::PI, 0.6 * std::f64::consts::PI)
     }
 
-    fn build(&self, world: &mut World, t: &DPose3, rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn variation_count(&self) -> usize {
+        colors::COLORS.len()
+    }
+
+    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
         let model = PropModel::builtin("jar.urdf")?;
-        let area = SpawnArea { min: [-0.166, -0.275], max: [0.166, 0.097] };
-        let places = spawn(rng, &[area], 2, 2.0 * JAR_RADIUS + 0.01, &[[LID_XY[0], LID_XY[1]]]).ok_or_else(|| {
-            TaskError::Infeasible { task: self.name().into(), seed: 0, attempts: 1, last: "jars do not fit".into() }
-        })?;
-        let other = colors::rgba(colors::other(rng, &[0]));
-        let mut target = None;
-        for (i, (xy, yaw)) in places.iter().enumerate() {
-            let pose = *t * DPose3::from_parts(DVec3::new(xy[0], xy[1], 0.0), DQuat::from_rotation_z(*yaw));
-            let color = if i == 0 { colors::rgba(0) } else { other };
-            world.add_prop(&format!("jar_{i}"), &model, pose, true, &[], &[("jar", color)]);
-            if i == 0 {
-                target = Some(*xy);
-            }
+        let mut spawner = Spawner::new(&[Boundary::new([-0.166, -0.275], [0.166, 0.097])]);
+        let mut places = Vec::new();
+        for i in 0..2 {
+            let p = spawner
+                .sample(rng, Footprint::Disc(JAR_RADIUS), FULL_TURN, 0.01)
+                .map_err(|e| e.infeasible(self.name(), &format!("jar {i}")))?;
+            places.push(p);
         }
-        let jar = target.expect("two jars placed");
+        let target_index = variation % 2;
+        let color_name = colors::COLORS[variation].0;
+        let distractor = colors::other(rng, &[variation]);
+        for (i, p) in places.iter().enumerate() {
+            let color = colors::rgba(if i == target_index { variation } else { distractor });
+            world.add_prop(&format!("jar_{i}"), &model, p.pose(t, 0.0), true, &[], &[("jar", color)]);
+        }
+        let jar = places[target_index].xy;
         let lid = world.add_object(ObjectSpec {
             name: "lid".into(),
             parts: vec![(Geometry::Cylinder { radius: LID_RADIUS, half_length: LID_HALF_HEIGHT }, DPose3::IDENTITY)],
@@ -88,8 +97,14 @@ impl Task for CloseJar {
         let place_z = RIM + lid_under_tcp + 0.005;
         let lid_rot = top_down(0.0);
         Ok(Scene {
+            descriptions: vec![
+                format!("close the {color_name} jar"),
+                format!("screw on the {color_name} jar lid"),
+                format!("grasping the lid, lift it from the table and use it to seal the {color_name} jar"),
+                format!("pick up the lid from the table and put it on the {color_name} jar"),
+            ],
             checks: vec![
-                Check::new("lid on the red jar's rim", Condition::detected(lid, on_rim)),
+                Check::new(format!("lid on the {color_name} jar's rim"), Condition::detected(lid, on_rim)),
                 Check::new("nothing grasped", Condition::NothingGrasped),
             ],
             demo: vec![
@@ -103,7 +118,7 @@ impl Task for CloseJar {
                 ),
                 DemoStep::new("lift", Keyframe::linear(grip(t, [LID_XY[0], LID_XY[1], 0.177], lid_rot), 0.0, true)),
                 DemoStep::new(
-                    "above the red jar",
+                    &format!("above the {color_name} jar"),
                     Keyframe::planned(grip(t, [jar[0], jar[1], RIM + 0.125], lid_rot), 0.0, false),
                 ),
                 DemoStep::new("onto the rim", Keyframe::linear(grip(t, [jar[0], jar[1], place_z], lid_rot), 0.0, true)),

@@ -14,21 +14,22 @@ pub mod slide_block_to_color_target;
 pub mod stack_blocks;
 
 use harness::task::{Task, TaskError};
+use std::sync::Arc;
 
 /// Every implemented task, in RLBench's order.
-pub fn all() -> Vec<Box<dyn Task>> {
+pub fn all() -> Vec<Arc<dyn Task>> {
     vec![
-        Box::new(open_drawer::OpenDrawer),
-        Box::new(slide_block_to_color_target::SlideBlockToColorTarget),
-        Box::new(close_jar::CloseJar),
-        Box::new(reach_and_drag::ReachAndDrag),
-        Box::new(stack_blocks::StackBlocks),
-        Box::new(place_wine_at_rack_location::PlaceWineAtRackLocation),
-        Box::new(push_buttons::PushButtons),
+        Arc::new(open_drawer::OpenDrawer),
+        Arc::new(slide_block_to_color_target::SlideBlockToColorTarget),
+        Arc::new(close_jar::CloseJar),
+        Arc::new(reach_and_drag::ReachAndDrag),
+        Arc::new(stack_blocks::StackBlocks),
+        Arc::new(place_wine_at_rack_location::PlaceWineAtRackLocation),
+        Arc::new(push_buttons::PushButtons),
     ]
 }
 
-pub fn by_name(name: &str) -> Result<Box<dyn Task>, TaskError> {
+pub fn by_name(name: &str) -> Result<Arc<dyn Task>, TaskError> {
     all().into_iter().find(|t| t.name() == name).ok_or_else(|| TaskError::UnknownTask {
         name: name.to_string(),
         known: all().iter().map(|t| t.name().to_string()).collect(),

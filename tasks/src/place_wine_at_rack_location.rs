@@ -1,14 +1,15 @@
-//! place_wine_at_rack_location: lay the wine bottle in the rack's middle slot.
+//! place_wine_at_rack_location: lay the wine bottle in one slot of the rack.
 //!
 //! **The task.** A wine bottle stands on the table beside a rack with three slots; the robot
 //! grasps the bottle by the neck from the side, turns it to lie horizontally, slides it over the
-//! rack and lets it drop into the middle slot (RLBench variation 0: the middle slot).
+//! rack and lets it drop into the variation's slot. RLBench's three variations: 0 the middle
+//! slot, 1 the left one (+x of the middle), 2 the right one (-x).
 //!
 //! **Randomized.** The task yaw in [-pi/4, pi/4] and position; bottle and rack are fixed in the
 //! task frame.
 //!
-//! **Success.** The bottle touches a 2 cm-radius cylinder along the middle slot's axis, and the
-//! gripper holds nothing.
+//! **Success.** The bottle touches a 2 cm-radius cylinder along the chosen slot's axis, and
+//! the gripper holds nothing (each slot has such a cylinder; only the variation's counts).
 //!
 //! The bottle lies with its neck towards +y and its body over both cross bars; RLBench's
 //! waypoints place the Panda's grip differently along the slot.
@@ -19,8 +20,9 @@ use harness::execute::Keyframe;
 use harness::geometry::Geometry;
 use harness::math::{DPose3, DQuat, DVec3};
 use harness::props::PropModel;
+use harness::scene::SceneBuilder;
 use harness::task::{DemoStep, Scene, Task, TaskError};
-use harness::world::{BodyKind, ObjectSpec, World};
+use harness::world::{BodyKind, ObjectSpec};
 use rand_chacha::ChaCha8Rng;
 
 pub struct PlaceWineAtRackLocation;
@@ -30,7 +32,8 @@ const BODY: (f64, f64) = (0.03, 0.18);
 const NECK: (f64, f64) = (0.012, 0.073);
 /// Height of the grasp on the neck, from the bottle's base.
 const GRASP_HEIGHT: f64 = 0.222;
-const MIDDLE_SLOT_X: f64 = 0.051;
+/// The slots by variation: name and x of the slot axis in T.
+const SLOTS: [(&str, f64); 3] = [("middle", 0.051), ("left", 0.170), ("right", -0.065)];
 const SLOT_AXIS_Z: f64 = 0.113;
 const SLOT_Y: (f64, f64) = (0.175, 0.375);
 
@@ -40,7 +43,7 @@ impl Task for PlaceWineAtRackLocation {
     }
 
     fn description(&self) -> &'static str {
-        "lay the wine bottle in the middle slot of the rack"
+        "lay the wine bottle in the named slot (middle, left or right) of the rack"
     }
 
     fn footprint(&self) -> ([f64; 2], [f64; 2]) {
@@ -51,7 +54,12 @@ impl Task for PlaceWineAtRackLocation {
         (-std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_4)
     }
 
-    fn build(&self, world: &mut World, t: &DPose3, _rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn variation_count(&self) -> usize {
+        SLOTS.len()
+    }
+
+    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, _rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+        let (location, slot_x) = SLOTS[variation];
         let rack = PropModel::builtin("wine_rack.urdf")?;
         world.add_prop("rack", &rack, *t, true, &[], &[]);
         let bottle = world.add_object(ObjectSpec {
@@ -86,13 +94,20 @@ impl Task for PlaceWineAtRackLocation {
             frame: harness::conditions::Frame::World,
             pose: *t
                 * DPose3::from_parts(
-                    DVec3::new(MIDDLE_SLOT_X, slot_centre_y, SLOT_AXIS_Z),
+                    DVec3::new(slot_x, slot_centre_y, SLOT_AXIS_Z),
                     DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2),
                 ),
         };
         Ok(Scene {
+            descriptions: vec![
+                format!("stack the wine bottle to the {location} of the rack"),
+                format!("slide the bottle onto the {location} part of the rack"),
+                format!("put the wine on the {location}"),
+                format!("leave the wine on the {location} section of the shelf"),
+                format!("grasp the bottle and put it away on the {location}"),
+            ],
             checks: vec![
-                Check::new("bottle in the middle slot", Condition::detected(bottle, slot)),
+                Check::new(format!("bottle in the {location} slot"), Condition::detected(bottle, slot)),
                 Check::new("nothing grasped", Condition::NothingGrasped),
             ],
             demo: vec![
@@ -110,15 +125,15 @@ impl Task for PlaceWineAtRackLocation {
                 ),
                 DemoStep::new(
                     "lay it down before the rack",
-                    Keyframe::planned(grip(t, [MIDDLE_SLOT_X, lay_y - 0.2, lay_z + 0.05], down), 0.0, true),
+                    Keyframe::planned(grip(t, [slot_x, lay_y - 0.2, lay_z + 0.05], down), 0.0, true),
                 ),
                 DemoStep::new(
                     "slide over the slot",
-                    Keyframe::linear(grip(t, [MIDDLE_SLOT_X, lay_y, lay_z + 0.05], down), 0.0, true),
+                    Keyframe::linear(grip(t, [slot_x, lay_y, lay_z + 0.05], down), 0.0, true),
                 ),
                 DemoStep::new(
                     "lower and release",
-                    Keyframe::linear(grip(t, [MIDDLE_SLOT_X, lay_y, lay_z], down), 1.0, true),
+                    Keyframe::linear(grip(t, [slot_x, lay_y, lay_z], down), 1.0, true),
                 ),
             ],
         })

@@ -1,13 +1,15 @@
-//! reach_and_drag: use a stick to drag the cube onto the red target.
+//! reach_and_drag: use a stick to drag the cube onto the target square.
 //!
-//! **The task.** A heavy cube (8 cm, 0.512 kg, not graspable) sits beside a red target square;
-//! the robot picks up a 36 cm stick, lowers its free end behind the cube and drags the cube
-//! onto the target (RLBench variation 0: red target; navy, yellow and cyan distractor squares).
+//! **The task.** A heavy cube (8 cm, 0.512 kg, not graspable) sits beside a target square and
+//! three distractor squares; the robot picks up a 36 cm stick, lowers its free end behind the
+//! cube and drags the cube onto the target. RLBench's 20 variations colour the squares: the
+//! target gets colour v of the colour list, the distractors colours v+5, v+6 and v+7 (modulo
+//! 20); variation 0 is a red target among navy, yellow and cyan. The places never change.
 //!
 //! **Randomized.** The task pose only (yaw +-180 deg); every object is fixed in the task frame.
 //!
-//! **Success.** The cube overlaps a 10 x 10 x 1 cm box centred on the red target at table
-//! height.
+//! **Success.** The cube overlaps a 10 x 10 x 1 cm box centred on the target square at table
+//! height (the distractors do not matter).
 //!
 //! The stick lies on the table and is held horizontally at its end, its long part swung
 //! across the cube's far side, so it pushes low on the cube; RLBench's waypoints (a rolled
@@ -19,8 +21,9 @@ use harness::conditions::{Check, Condition, Region};
 use harness::execute::Keyframe;
 use harness::geometry::Geometry;
 use harness::math::{DPose3, DQuat, DVec3};
+use harness::scene::SceneBuilder;
 use harness::task::{DemoStep, Scene, Task, TaskError};
-use harness::world::{ObjectSpec, World};
+use harness::world::{ObjectSpec};
 use rand_chacha::ChaCha8Rng;
 
 pub struct ReachAndDrag;
@@ -29,6 +32,7 @@ const CUBE: [f64; 2] = [0.106, -0.150];
 const CUBE_HALF: f64 = 0.04;
 const TARGET: [f64; 2] = [-0.137, -0.154];
 const SQUARE_HALF: f64 = 0.065;
+/// The distractor squares and their colour offsets from the variation's colour.
 const DISTRACTORS: [([f64; 2], usize); 3] = [([0.088, 0.121], 5), ([0.088, -0.379], 6), ([0.253, -0.153], 7)];
 const STICK_HALF: [f64; 3] = [0.18, 0.0065, 0.0065];
 const STICK_CENTRE: [f64; 2] = [0.12, 0.10];
@@ -39,19 +43,24 @@ impl Task for ReachAndDrag {
     }
 
     fn description(&self) -> &'static str {
-        "pick up the stick and drag the cube onto the red target with it"
+        "pick up the stick and drag the cube onto the coloured target with it"
     }
 
     fn footprint(&self) -> ([f64; 2], [f64; 2]) {
         ([-0.21, -0.45], [0.32, 0.19])
     }
 
-    fn build(&self, world: &mut World, t: &DPose3, _rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn variation_count(&self) -> usize {
+        colors::COLORS.len()
+    }
+
+    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, _rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+        let color = colors::COLORS[variation].0;
         let flat = |xy: [f64; 2]| *t * DPose3::from_translation(DVec3::new(xy[0], xy[1], 0.0005));
         let square = Geometry::Box { half_extents: DVec3::new(SQUARE_HALF, SQUARE_HALF, 0.0005) };
-        world.add_marker(square.clone(), flat(TARGET), colors::rgba(0));
-        for (xy, c) in DISTRACTORS {
-            world.add_marker(square.clone(), flat(xy), colors::rgba(c));
+        world.add_marker(square.clone(), flat(TARGET), colors::rgba(variation));
+        for (xy, offset) in DISTRACTORS {
+            world.add_marker(square.clone(), flat(xy), colors::rgba((variation + offset) % colors::COLORS.len()));
         }
         let cube_pose = *t
             * DPose3::from_parts(DVec3::new(CUBE[0], CUBE[1], CUBE_HALF), DQuat::from_rotation_z(-80f64.to_radians()));
@@ -84,7 +93,16 @@ impl Task for ReachAndDrag {
             DVec3::new(0.05, 0.05, 0.005),
         );
         Ok(Scene {
-            checks: vec![Check::new("cube on the red target", Condition::detected(cube, target))],
+            descriptions: vec![
+                format!("use the stick to drag the cube onto the {color} target"),
+                format!("pick up the stick and use it to push or pull the cube onto the {color} target"),
+                format!("drag the block towards the {color} square on the table top"),
+                format!(
+                    "grasping the stick by one end, pick it up and use the its other end to move the block onto the \
+                     {color} target"
+                ),
+            ],
+            checks: vec![Check::new(format!("cube on the {color} target"), Condition::detected(cube, target))],
             demo: vec![
                 DemoStep::new(
                     "above the stick",

@@ -1,32 +1,45 @@
-//! stack_blocks: stack two red blocks on the green pad.
+//! stack_blocks: stack two, three or four blocks of one colour on the pad.
 //!
-//! **The task.** Four red and four distractor blocks (5 cm cubes, 0.125 kg) lie around a pad;
-//! the robot picks red blocks one at a time and drops them onto the pad, one on the other
-//! (RLBench variation 0: two red blocks).
+//! **The task.** Four target blocks of one colour and four distractor blocks (5 cm cubes,
+//! 0.125 kg) lie around a pad; the robot picks target blocks one at a time and drops them onto
+//! the pad, one on the other. RLBench's 60 variations: variation v stacks 2 + v % 3 blocks of
+//! colour v / 3 of the colour list (variation 0: two red blocks).
 //!
-//! **Randomized.** The task yaw (full turn) and position; all eight blocks over four spawn
-//! areas around the pad (area-weighted choice, yaw +-180 deg, centres at least 0.10 m apart);
-//! one random non-red colour shared by the four distractors.
+//! **Randomized.** The task yaw (full turn) and position; all eight blocks placed by the spawn
+//! rules over four boundaries around the pad (area-weighted choice, yaw +-180 deg, centres at
+//! least 0.10 m apart within a boundary, no overlaps); one random colour other than the
+//! target's shared by the four distractors (RLBench draws two and, through
+//! `color_choices[int(i / 4)]` with i < 4, uses only the first).
 //!
-//! **Success.** At least two red blocks overlap a 1 x 1 cm column standing 20 cm tall on the
-//! pad's centre, and the gripper holds nothing.
+//! **Success.** At least as many target blocks as the variation stacks overlap a 1 x 1 cm
+//! column standing 20 cm tall on the pad's centre, and the gripper holds nothing.
 
 use crate::colors;
 use crate::frames::{grip, top_down};
-use crate::sampling::{spawn, SpawnArea};
+use crate::sampling::{Boundary, Footprint, Spawner, FULL_TURN};
 use harness::conditions::{Check, Condition, Region};
 use harness::execute::Keyframe;
-use harness::math::{DPose3, DQuat, DVec3};
+use harness::math::{DPose3, DVec3};
+use harness::scene::SceneBuilder;
 use harness::task::{DemoStep, Scene, Task, TaskError};
-use harness::world::{BodyKind, ObjectSpec, World};
+use harness::world::{BodyKind, ObjectSpec};
 use rand_chacha::ChaCha8Rng;
 
 pub struct StackBlocks;
 
 const HALF: f64 = 0.025;
 const PAD_HALF: [f64; 3] = [0.0375, 0.0375, 0.025];
-/// Blocks to stack in variation 0.
-const STACK: usize = 2;
+/// RLBench's `MAX_STACKED_BLOCKS`: each colour has variations stacking 2, 3 and 4 blocks.
+const STACK_COUNTS: usize = 3;
+const TARGETS: usize = 4;
+const DISTRACTORS: usize = 4;
+const BOUNDARIES: [Boundary; 4] = [
+    Boundary::new([-0.3, 0.045], [0.3, 0.405]),
+    Boundary::new([-0.3, -0.405], [0.3, -0.045]),
+    Boundary::new([0.05, -0.05], [0.3, 0.05]),
+    Boundary::new([-0.3, -0.05], [-0.05, 0.05]),
+];
+const NUMBERS: [&str; 5] = ["zero", "one", "two", "three", "four"];
 
 impl Task for StackBlocks {
     fn name(&self) -> &'static str {
@@ -34,14 +47,21 @@ impl Task for StackBlocks {
     }
 
     fn description(&self) -> &'static str {
-        "stack two red blocks on the pad"
+        "stack two to four blocks of the named colour on the pad"
     }
 
     fn footprint(&self) -> ([f64; 2], [f64; 2]) {
         ([-0.33, -0.43], [0.33, 0.43])
     }
 
-    fn build(&self, world: &mut World, t: &DPose3, rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn variation_count(&self) -> usize {
+        colors::COLORS.len() * STACK_COUNTS
+    }
+
+    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+        let color_index = variation / STACK_COUNTS;
+        let stack = 2 + variation % STACK_COUNTS;
+        let color = colors::COLORS[color_index].0;
         let mut pad = ObjectSpec::cuboid(
             "pad",
             DVec3::from_array(PAD_HALF),
@@ -52,35 +72,30 @@ impl Task for StackBlocks {
         pad.kind = BodyKind::Fixed;
         pad.graspable = false;
         world.add_object(pad);
-        let areas = [
-            SpawnArea { min: [-0.3, 0.045], max: [0.3, 0.405] },
-            SpawnArea { min: [-0.3, -0.405], max: [0.3, -0.045] },
-            SpawnArea { min: [0.05, -0.05], max: [0.3, 0.05] },
-            SpawnArea { min: [-0.3, -0.05], max: [-0.05, 0.05] },
-        ];
-        let places = spawn(rng, &areas, 8, 0.10, &[[0.0, 0.0]]).ok_or_else(|| TaskError::Infeasible {
-            task: self.name().into(),
-            seed: 0,
-            attempts: 1,
-            last: "blocks do not fit".into(),
-        })?;
-        let distractor = colors::rgba(colors::other(rng, &[0]));
-        let mut red = Vec::new();
-        let mut red_places = Vec::new();
-        for (i, (xy, yaw)) in places.iter().enumerate() {
-            let is_red = i < 4;
-            let pose = *t * DPose3::from_parts(DVec3::new(xy[0], xy[1], HALF), DQuat::from_rotation_z(*yaw));
-            let name = if is_red { format!("red_block_{i}") } else { format!("distractor_{}", i - 4) };
+        // RLBench colours the distractors before spawning: two distinct other colours, of which
+        // every distractor takes the first.
+        let first = colors::other(rng, &[color_index]);
+        let _second = colors::other(rng, &[color_index, first]);
+        let distractor = colors::rgba(first);
+        let mut spawner = Spawner::new(&BOUNDARIES);
+        let mut targets = Vec::new();
+        let mut target_places = Vec::new();
+        for i in 0..TARGETS + DISTRACTORS {
+            let is_target = i < TARGETS;
+            let place = spawner
+                .sample(rng, Footprint::Rect([HALF, HALF]), FULL_TURN, 0.10)
+                .map_err(|e| e.infeasible(self.name(), &format!("block {i}")))?;
+            let name = if is_target { format!("{color}_block_{i}") } else { format!("distractor_{}", i - TARGETS) };
             let id = world.add_object(ObjectSpec::cuboid(
                 &name,
                 DVec3::splat(HALF),
-                pose,
+                place.pose(t, HALF),
                 0.125,
-                if is_red { colors::rgba(0) } else { distractor },
+                if is_target { colors::rgba(color_index) } else { distractor },
             ));
-            if is_red {
-                red.push(id);
-                red_places.push((*xy, *yaw));
+            if is_target {
+                targets.push(id);
+                target_places.push((place.xy, place.yaw));
             }
         }
         let column = Region::world_box(
@@ -88,12 +103,13 @@ impl Task for StackBlocks {
             DVec3::new(0.005, 0.005, 0.1),
         );
         let mut demo = Vec::new();
-        for (k, (xy, yaw)) in red_places.iter().take(STACK).enumerate() {
+        for (k, (xy, yaw)) in target_places.iter().take(stack).enumerate() {
             // Quarter turns of a cube look the same: grasp at the yaw nearest zero.
             let q = std::f64::consts::FRAC_PI_2;
             let grasp_yaw = yaw - (yaw / q).round() * q;
             let rot = top_down(grasp_yaw);
             let at = |z: f64| grip(t, [xy[0], xy[1], z], rot);
+            // RLBench's drop zone rises 6 cm per block already stacked.
             let over_pad = 0.025 + 0.08 + 0.06 * k as f64 + 0.05;
             let pad_at = |z: f64| grip(t, [0.0, 0.0, z], top_down(0.0));
             demo.push(DemoStep::new(&format!("block {k}: above"), Keyframe::planned(at(HALF + 0.10), 1.0, false)));
@@ -107,7 +123,7 @@ impl Task for StackBlocks {
                 &format!("block {k}: drop"),
                 Keyframe::planned(pad_at(over_pad - 0.05), 1.0, true),
             ));
-            if k + 1 < STACK {
+            if k + 1 < stack {
                 demo.push(DemoStep::new(
                     &format!("block {k}: back up"),
                     Keyframe::planned(pad_at(over_pad), 1.0, true),
@@ -115,10 +131,18 @@ impl Task for StackBlocks {
             }
         }
         Ok(Scene {
+            descriptions: vec![
+                format!("stack {stack} {color} blocks"),
+                format!("place {stack} of the {color} cubes on top of each other"),
+                format!("pick up and set down {stack} {color} blocks on top of each other"),
+                format!("build a tall tower out of {stack} {color} cubes"),
+                format!("arrange {stack} {color} blocks in a vertical stack on the table top"),
+                format!("set {stack} {color} cubes on top of each other"),
+            ],
             checks: vec![
                 Check::new(
-                    "two red blocks on the pad's centre column",
-                    Condition::DetectedSeveral { objects: red, region: column, n: STACK },
+                    format!("{} {color} blocks on the pad's centre column", NUMBERS[stack]),
+                    Condition::DetectedSeveral { objects: targets, region: column, n: stack },
                 ),
                 Check::new("nothing grasped", Condition::NothingGrasped),
             ],

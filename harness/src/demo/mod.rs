@@ -15,8 +15,8 @@ pub mod keyframes;
 pub mod reader;
 pub mod record;
 
-pub use reader::{read_episode, DemoError, Episode, Observation, Sample, SampleStream};
-pub use record::{observe, record_episode, write_mcap, DemoConfig, RecordedEpisode};
+pub use reader::{read_episode, DemoError, Episode, Frame, Sample, SampleStream};
+pub use record::{record_episode, write_mcap, DemoConfig, FrameRecord, RecordedEpisode};
 
 pub const TOPIC_TF: &str = "/tf";
 pub const TOPIC_STATE: &str = "/robot/state";

@@ -5,6 +5,7 @@ use super::record::ActionRecord;
 use super::*;
 use crate::camera::Intrinsics;
 use crate::math::{DPose3, DQuat, DVec3};
+use crate::observation::Observation;
 use crate::render::CameraImage;
 use foxglove::Decode;
 use std::collections::{BTreeMap, HashMap};
@@ -34,19 +35,13 @@ impl fmt::Display for DemoError {
 
 impl std::error::Error for DemoError {}
 
-/// What the policy sees at one recorded frame.
+/// One recorded frame: what the policy saw, and what the recording adds.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Observation {
-    pub time: f64,
-    /// front, left_shoulder, right_shoulder, wrist, with calibration.
-    pub images: Vec<CameraImage>,
-    pub tcp: DPose3,
-    pub gripper_open: bool,
-    pub gripper_open_fraction: f64,
-    pub joint_positions: Vec<f64>,
-    pub joint_velocities: Vec<f64>,
+pub struct Frame {
+    pub observation: Observation,
+    /// The ignore-collisions flag of the keyframe being travelled to (PerAct's label source).
     pub ignore_collisions: bool,
-    /// World poses by frame name (robot links, `obj/<name>`, `camera_<name>`).
+    /// World poses by frame name (robot links, `obj/<name>`, `camera_<name>`): privileged.
     pub transforms: BTreeMap<String, DPose3>,
 }
 
@@ -67,13 +62,17 @@ pub struct Sample {
 pub struct Episode {
     pub path: PathBuf,
     pub metadata: BTreeMap<String, String>,
-    pub frames: Vec<Observation>,
+    pub frames: Vec<Frame>,
     pub actions: Vec<ActionRecord>,
 }
 
 impl Episode {
     pub fn seed(&self) -> Option<u64> {
         self.metadata.get("seed").and_then(|s| s.parse().ok())
+    }
+
+    pub fn variation(&self) -> Option<usize> {
+        self.metadata.get("variation").and_then(|s| s.parse().ok())
     }
 
     pub fn task(&self) -> Option<&str> {
@@ -92,10 +91,10 @@ impl Episode {
             out.push(Sample {
                 file: self.path.clone(),
                 index: a.index,
-                observation: self.frames[from].clone(),
+                observation: self.frames[from].observation.clone(),
                 action: a.clone(),
-                reached_pose: self.frames[a.frame].tcp,
-                next_observation: self.frames[a.frame].clone(),
+                reached_pose: self.frames[a.frame].observation.tcp,
+                next_observation: self.frames[a.frame].observation.clone(),
             });
             from = a.frame;
         }
@@ -104,8 +103,8 @@ impl Episode {
 
     /// PerAct's keyframes found in this episode's dense frames.
     pub fn discovered_keyframes(&self) -> Vec<usize> {
-        let open: Vec<bool> = self.frames.iter().map(|f| f.gripper_open).collect();
-        let vel: Vec<Vec<f64>> = self.frames.iter().map(|f| f.joint_velocities.clone()).collect();
+        let open: Vec<bool> = self.frames.iter().map(|f| f.observation.gripper_open).collect();
+        let vel: Vec<Vec<f64>> = self.frames.iter().map(|f| f.observation.joint_velocities.clone()).collect();
         keyframes::discover(&open, &vel)
     }
 }
@@ -218,7 +217,7 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
         }
     }
     let mut out = Vec::new();
-    for (_, f) in frames {
+    for (step, (_, f)) in frames.into_iter().enumerate() {
         let Some(state) = f.state else {
             // Action messages share their frame's time; a time with only those is not a frame.
             continue;
@@ -256,7 +255,8 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
                 .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
                 .unwrap_or_default()
         };
-        out.push(Observation {
+        let observation = Observation {
+            step: state.get("step").and_then(|v| v.as_u64()).map_or(step, |s| s as usize),
             time: f.time,
             images,
             tcp: state.get("tcp").and_then(json_pose).ok_or_else(|| bad(path, "robot state without a tool pose"))?,
@@ -264,6 +264,9 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
             gripper_open_fraction: state.get("gripper_open_fraction").and_then(|v| v.as_f64()).unwrap_or(0.0),
             joint_positions: nums("position"),
             joint_velocities: nums("velocity"),
+        };
+        out.push(Frame {
+            observation,
             ignore_collisions: state.get("ignore_collisions").and_then(|v| v.as_bool()).unwrap_or(false),
             transforms: f.transforms,
         });

@@ -2,10 +2,15 @@
 
 use super::*;
 use crate::camera::{rlbench_cameras, CameraSpec};
+use crate::env::{rollout, Env, EnvConfig, Failure, RolloutHooks, StepHooks, StepResult};
+use crate::eval::ScriptedPolicy;
+use crate::execute::Outcome;
 use crate::math::DPose3;
-use crate::render::{CameraImage, Renderer};
-use crate::task::{instantiate, Task, MAX_KEYFRAMES};
+use crate::observation::{capture, object_poses, Observation};
+use crate::render::Renderer;
+use crate::task::{DemoStep, Task};
 use crate::world::World;
+use std::sync::Arc;
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
@@ -24,23 +29,18 @@ impl Default for DemoConfig {
     }
 }
 
-/// Everything observed at one instant.
+/// Everything recorded at one instant: the observation and the privileged extras.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameRecord {
-    pub time: f64,
-    pub images: Vec<CameraImage>,
+    pub observation: Observation,
     pub joint_names: Vec<String>,
-    pub q: Vec<f64>,
-    pub qdot: Vec<f64>,
-    pub gripper_open_fraction: f64,
-    pub tcp: DPose3,
     /// The ignore-collisions flag of the keyframe being travelled to (PerAct's label source).
     pub ignore_collisions: bool,
     /// World poses of robot links (by link name) and objects (`obj/<name>`).
     pub transforms: Vec<(String, DPose3)>,
 }
 
-/// A scripted keyframe as commanded, with the index of the frame recorded when it ended.
+/// A keyframe as commanded, with the index of the frame recorded when it ended.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ActionRecord {
     pub index: usize,
@@ -57,6 +57,8 @@ pub struct ActionRecord {
 pub struct RecordedEpisode {
     pub task: String,
     pub seed: u64,
+    pub variation: usize,
+    pub descriptions: Vec<String>,
     pub split: Split,
     pub success: bool,
     pub failure: Option<String>,
@@ -65,136 +67,156 @@ pub struct RecordedEpisode {
     pub config: DemoConfig,
 }
 
-fn capture(
+fn frame_record(
     world: &World,
-    renderer: Option<&mut Renderer>,
+    renderer: &mut Renderer,
     cameras: &[CameraSpec],
+    step: usize,
     ignore: bool,
 ) -> Result<FrameRecord, crate::render::RenderError> {
-    let images = match renderer {
-        Some(r) => r.render(world, cameras)?,
-        None => Vec::new(),
-    };
+    let observation = capture(world, Some(renderer), cameras, step)?;
     let robot = &world.robot;
-    let links = world.link_poses();
     let mut transforms: Vec<(String, DPose3)> =
-        robot.model.links.iter().zip(&links).map(|(l, p)| (l.name.clone(), *p)).collect();
-    for (i, o) in world.objects.iter().enumerate() {
-        transforms.push((format!("obj/{}", o.name), world.object_pose(i)));
-    }
+        robot.model.links.iter().zip(world.link_poses()).map(|(l, p)| (l.name.clone(), p)).collect();
+    transforms.extend(object_poses(world).into_iter().map(|(n, p)| (format!("obj/{n}"), p)));
     Ok(FrameRecord {
-        time: world.time(),
-        images,
+        observation,
         joint_names: robot.arm.chain.active.iter().map(|&j| robot.model.joints[j].name.clone()).collect(),
-        q: world.arm_q().to_vec(),
-        qdot: world.arm_qdot().to_vec(),
-        gripper_open_fraction: world.gripper_open_fraction(),
-        tcp: world.tcp_pose(),
         ignore_collisions: ignore,
         transforms,
     })
 }
 
-/// What a policy observes now: the four cameras rendered, the robot's state.
-/// Without a renderer the observation carries no images (for policies that read only the
-/// robot's state, like the scripted oracle).
-pub fn observe(
-    world: &World,
-    renderer: Option<&mut Renderer>,
-    cameras: &[CameraSpec],
-) -> Result<Observation, DemoError> {
-    let f = capture(world, renderer, cameras, false).map_err(|e| DemoError::new(None, e.to_string()))?;
-    let mut transforms: std::collections::BTreeMap<String, DPose3> = f.transforms.into_iter().collect();
-    for img in &f.images {
-        transforms.insert(camera_frame(&img.name), img.pose);
-    }
-    Ok(Observation {
-        time: f.time,
-        images: f.images,
-        tcp: f.tcp,
-        gripper_open: f.gripper_open_fraction > 0.95,
-        gripper_open_fraction: f.gripper_open_fraction,
-        joint_positions: f.q,
-        joint_velocities: f.qdot,
-        ignore_collisions: false,
-        transforms,
-    })
+/// The recorder's view of an episode run by [`rollout`]: dense frames while the arm moves, one
+/// frame after each keyframe.
+struct Recorder<'a> {
+    renderer: &'a mut Renderer,
+    cameras: Vec<CameraSpec>,
+    script: Vec<DemoStep>,
+    dense_every: usize,
+    arm_steps: usize,
+    step: usize,
+    frames: Vec<FrameRecord>,
+    actions: Vec<ActionRecord>,
+    error: Option<crate::render::RenderError>,
 }
 
-/// Runs the scripted demo of `task` for `seed` to its end and records it: one frame before the
-/// first motion, a frame every `dense_every` steps while the arm moves (faster than the
-/// keyframe heuristic's stop threshold), and one frame after each
+impl Recorder<'_> {
+    fn ignore_of(&self, k: usize) -> bool {
+        self.script.get(k).is_some_and(|s| s.keyframe.ignore_collisions)
+    }
+
+    fn record(&mut self, world: &World, ignore: bool) {
+        if self.error.is_some() {
+            return;
+        }
+        match frame_record(world, self.renderer, &self.cameras, self.step, ignore) {
+            Ok(f) => self.frames.push(f),
+            Err(e) => self.error = Some(e),
+        }
+    }
+}
+
+impl StepHooks for Recorder<'_> {
+    fn arm_step(&mut self, world: &World) {
+        self.arm_steps += 1;
+        // Dense frames only while the arm moves faster than PerAct's stop threshold: a frame
+        // a few steps before the end, already "stopped", would be found as a keyframe too.
+        let moving = world.arm_qdot().iter().any(|v| v.abs() > super::keyframes::STOPPED_VELOCITY);
+        if self.arm_steps % self.dense_every == 0 && moving {
+            let ignore = self.ignore_of(self.step);
+            self.record(world, ignore);
+        }
+    }
+}
+
+impl RolloutHooks for Recorder<'_> {
+    fn reset(&mut self, env: &Env, _: &Observation) {
+        if let Some(e) = env.episode() {
+            self.script = e.demo.clone();
+        }
+        if let Some(w) = env.world() {
+            let ignore = self.ignore_of(0);
+            self.record(w, ignore);
+        }
+    }
+
+    fn step(&mut self, env: &Env, keyframe: &crate::execute::Keyframe, result: &StepResult) {
+        let i = self.step;
+        self.step += 1;
+        if let Some(w) = env.world() {
+            let ignore = self.ignore_of(self.step);
+            self.record(w, ignore);
+        }
+        let q = keyframe.pose.rotation.normalize();
+        let outcome = result.info.report.as_ref().map_or(Outcome::Reached, |r| r.outcome);
+        self.actions.push(ActionRecord {
+            index: i,
+            name: self.script.get(i).map_or_else(|| format!("keyframe {i}"), |s| s.name.clone()),
+            position: keyframe.pose.translation.to_array(),
+            quaternion_xyzw: [q.x, q.y, q.z, q.w],
+            gripper_open: keyframe.gripper_open,
+            ignore_collisions: keyframe.ignore_collisions,
+            motion: serde_json::to_value(keyframe.motion).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default(),
+            outcome: outcome.name().to_string(),
+            frame: self.frames.len().saturating_sub(1),
+        });
+    }
+}
+
+/// Runs the scripted demo of `task` (variation `variation`) for `seed` in an [`Env`], exactly
+/// as an evaluation of the scripted oracle runs it (stopping at success), and records it: one
+/// frame before the first motion, a frame every `dense_every` physics steps while the arm
+/// moves (faster than the keyframe heuristic's stop threshold), and one frame after each
 /// keyframe (after its gripper action; gripper motion itself is not recorded, as in RLBench).
-/// Success means the task's checks held at some physics step.
 pub fn record_episode(
-    task: &dyn Task,
+    task: Arc<dyn Task>,
     seed: u64,
+    variation: usize,
     split: Split,
     config: &DemoConfig,
     renderer: &mut Renderer,
 ) -> Result<RecordedEpisode, DemoError> {
-    let mut inst = instantiate(task, seed).map_err(|e| DemoError::new(None, e.to_string()))?;
-    let cameras = rlbench_cameras(config.image_size, config.image_size);
-    let steps: Vec<(String, crate::execute::Keyframe)> =
-        inst.demo.iter().map(|s| (s.name.clone(), s.keyframe.clone())).collect();
-    let ignore_of = |k: usize| steps.get(k).is_some_and(|(_, kf)| kf.ignore_collisions);
-    let dense_every = config.dense_every.max(1);
-    let render_err = |e: crate::render::RenderError| DemoError::new(None, e.to_string());
-    let mut frames = vec![capture(&inst.world, Some(&mut *renderer), &cameras, ignore_of(0)).map_err(render_err)?];
-    let mut render_failure = None;
-    let mut actions = Vec::new();
-    let mut reached = inst.evaluate().success;
-    let mut failure = None;
-    for (i, (name, kf)) in steps.iter().enumerate().take(MAX_KEYFRAMES) {
-        let crate::task::TaskInstance { world, checks, .. } = &mut inst;
-        let mut step = 0usize;
-        let report = world.execute_keyframe(kf, &mut |w| {
-            step += 1;
-            // Dense frames only while the arm moves faster than PerAct's stop threshold: a frame
-            // a few steps before the end, already "stopped", would be found as a keyframe too.
-            let moving = w.arm_qdot().iter().any(|v| v.abs() > super::keyframes::STOPPED_VELOCITY);
-            if step % dense_every == 0 && moving && render_failure.is_none() {
-                match capture(w, Some(&mut *renderer), &cameras, ignore_of(i)) {
-                    Ok(f) => frames.push(f),
-                    Err(e) => render_failure = Some(e),
-                }
-            }
-            reached |= crate::conditions::evaluate(checks, w).success;
-            crate::execute::StepControl::Continue
-        });
-        if let Some(e) = render_failure.take() {
-            return Err(render_err(e));
-        }
-        frames.push(capture(world, Some(&mut *renderer), &cameras, ignore_of(i + 1)).map_err(render_err)?);
-        reached |= crate::conditions::evaluate(checks, world).success;
-        let q = kf.pose.rotation.normalize();
-        actions.push(ActionRecord {
-            index: i,
-            name: name.clone(),
-            position: kf.pose.translation.to_array(),
-            quaternion_xyzw: [q.x, q.y, q.z, q.w],
-            gripper_open: kf.gripper_open,
-            ignore_collisions: kf.ignore_collisions,
-            motion: format!("{:?}", kf.motion).to_lowercase(),
-            outcome: format!("{:?}", report.outcome),
-            frame: frames.len() - 1,
-        });
-        if report.outcome.is_failure() {
-            failure = Some(format!("keyframe {} ({name}): {:?} {}", i + 1, report.outcome, report.detail));
-            break;
-        }
+    let name = task.name().to_string();
+    let mut env = Env::new(task, EnvConfig { render: false, image_size: config.image_size, max_steps: None });
+    let mut recorder = Recorder {
+        renderer,
+        cameras: rlbench_cameras(config.image_size, config.image_size),
+        script: Vec::new(),
+        dense_every: config.dense_every.max(1),
+        arm_steps: 0,
+        step: 0,
+        frames: Vec::new(),
+        actions: Vec::new(),
+        error: None,
+    };
+    let run = rollout(&mut env, &mut ScriptedPolicy::default(), seed, variation, &mut recorder);
+    if let Some(e) = recorder.error {
+        return Err(DemoError::new(None, e.to_string()));
     }
-    if !reached && failure.is_none() {
-        failure = Some(format!("the task's checks never held:\n{}", inst.evaluate()));
+    let info = &run.info;
+    if info.failure == Some(Failure::InfeasibleScene) {
+        return Err(DemoError::new(None, info.detail.clone()));
     }
+    let failure = (!run.success).then(|| match info.failure {
+        Some(f) if f != Failure::StepLimit && f != Failure::PolicyError => format!(
+            "keyframe {} ({}): {f} {}",
+            recorder.actions.len(),
+            recorder.actions.last().map_or("", |a| a.name.as_str()),
+            info.detail
+        ),
+        _ => format!("the task's checks never held:\n{}", info.evaluation),
+    });
     Ok(RecordedEpisode {
-        task: task.name().to_string(),
+        task: name,
         seed,
+        variation,
+        descriptions: info.descriptions.clone(),
         split,
-        success: reached,
+        success: run.success,
         failure,
-        frames,
-        actions,
+        frames: recorder.frames,
+        actions: recorder.actions,
         config: config.clone(),
     })
 }
@@ -231,7 +253,7 @@ fn encode<M: foxglove::Encode>(m: &M) -> Vec<u8> {
     buf
 }
 
-const STATE_SCHEMA: &str = r#"{"type":"object","properties":{"joint_names":{"type":"array","items":{"type":"string"}},"position":{"type":"array","items":{"type":"number"}},"velocity":{"type":"array","items":{"type":"number"}},"gripper_open_fraction":{"type":"number"},"gripper_open":{"type":"boolean"},"tcp":{"type":"object"},"ignore_collisions":{"type":"boolean"},"frame":{"type":"integer"}}}"#;
+const STATE_SCHEMA: &str = r#"{"type":"object","properties":{"joint_names":{"type":"array","items":{"type":"string"}},"position":{"type":"array","items":{"type":"number"}},"velocity":{"type":"array","items":{"type":"number"}},"gripper_open_fraction":{"type":"number"},"gripper_open":{"type":"boolean"},"tcp":{"type":"object"},"ignore_collisions":{"type":"boolean"},"frame":{"type":"integer"},"step":{"type":"integer"}}}"#;
 const ACTION_SCHEMA: &str = r#"{"type":"object","properties":{"index":{"type":"integer"},"name":{"type":"string"},"position":{"type":"array","items":{"type":"number"}},"quaternion_xyzw":{"type":"array","items":{"type":"number"}},"gripper_open":{"type":"number"},"ignore_collisions":{"type":"boolean"},"motion":{"type":"string"},"outcome":{"type":"string"},"frame":{"type":"integer"}}}"#;
 
 fn write_to<W: Write + Seek>(ep: &RecordedEpisode, git_commit: &str, w: W) -> Result<u64, mcap::McapError> {
@@ -249,7 +271,7 @@ fn write_to<W: Write + Seek>(ep: &RecordedEpisode, git_commit: &str, w: W) -> Re
     let cameras: Vec<(String, f64, f64)> = ep
         .frames
         .first()
-        .map(|f| f.images.iter().map(|i| (i.name.clone(), i.near, i.far)).collect())
+        .map(|f| f.observation.images.iter().map(|i| (i.name.clone(), i.near, i.far)).collect())
         .unwrap_or_default();
     let mut cam_channels = Vec::new();
     for (c, near, far) in &cameras {
@@ -274,7 +296,8 @@ fn write_to<W: Write + Seek>(ep: &RecordedEpisode, git_commit: &str, w: W) -> Re
             data,
         )
     };
-    for (fi, f) in ep.frames.iter().enumerate() {
+    for (fi, frame) in ep.frames.iter().enumerate() {
+        let f = &frame.observation;
         let ts = Some(stamp(f.time));
         for (img, (img_ch, depth_ch, cal_ch)) in f.images.iter().zip(&cam_channels) {
             let frame_id = camera_frame(&img.name);
@@ -329,32 +352,34 @@ fn write_to<W: Write + Seek>(ep: &RecordedEpisode, git_commit: &str, w: W) -> Re
                 w: p.rotation.w,
             }),
         };
-        let mut transforms: Vec<_> = f.transforms.iter().map(|(n, p)| transform(n.clone(), p)).collect();
+        let mut transforms: Vec<_> = frame.transforms.iter().map(|(n, p)| transform(n.clone(), p)).collect();
         for img in &f.images {
             transforms.push(transform(camera_frame(&img.name), &img.pose));
         }
         put(&mut out, tf_ch, f.time, &encode(&foxglove::messages::FrameTransforms { transforms }))?;
         let state = serde_json::json!({
             "frame": fi,
-            "joint_names": f.joint_names,
-            "position": f.q,
-            "velocity": f.qdot,
+            "step": f.step,
+            "joint_names": frame.joint_names,
+            "position": f.joint_positions,
+            "velocity": f.joint_velocities,
             "gripper_open_fraction": f.gripper_open_fraction,
-            "gripper_open": f.gripper_open_fraction > 0.95,
+            "gripper_open": f.gripper_open,
             "tcp": crate::math::pose_json(&f.tcp),
-            "ignore_collisions": f.ignore_collisions,
+            "ignore_collisions": frame.ignore_collisions,
         });
         put(&mut out, state_ch, f.time, state.to_string().as_bytes())?;
     }
     for a in &ep.actions {
-        let t = ep.frames.get(a.frame).map_or(0.0, |f| f.time);
+        let t = ep.frames.get(a.frame).map_or(0.0, |f| f.observation.time);
         put(&mut out, action_ch, t, serde_json::to_string(a).expect("serializable").as_bytes())?;
     }
     let mut meta = BTreeMap::new();
     meta.insert("task".to_string(), ep.task.clone());
     meta.insert("seed".to_string(), ep.seed.to_string());
     meta.insert("split".to_string(), ep.split.name().to_string());
-    meta.insert("variation".to_string(), "0".to_string());
+    meta.insert("variation".to_string(), ep.variation.to_string());
+    meta.insert("descriptions".to_string(), serde_json::to_string(&ep.descriptions).expect("serializable"));
     meta.insert("success".to_string(), ep.success.to_string());
     meta.insert("config".to_string(), serde_json::to_string(&ep.config).expect("serializable"));
     meta.insert("git_commit".to_string(), git_commit.to_string());

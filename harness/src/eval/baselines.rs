@@ -1,8 +1,12 @@
-//! The reference policies: the scripted oracle and uniformly random keyframes.
+//! The reference policies: the scripted oracle, the keyframe-replay oracle, and uniformly
+//! random keyframes.
 
-use crate::demo::Observation;
-use crate::execute::{Keyframe, Motion};
-use crate::math::{DPose3, DQuat, DVec3};
+use crate::demo::{read_episode, Episode, SampleStream};
+use crate::env::Action;
+use crate::execute::Keyframe;
+use crate::observation::Observation;
+use std::path::PathBuf;
+use crate::math::{DQuat, DVec3};
 use crate::policy::Policy;
 use crate::task::TaskInstance;
 use rand::{Rng, SeedableRng};
@@ -68,11 +72,82 @@ impl Policy for RandomPolicy {
                 break DQuat::from_xyzw(v[0] / n, v[1] / n, v[2] / n, v[3] / n);
             }
         };
-        Ok(Keyframe {
-            pose: DPose3::from_parts(p, q),
+        Ok(Action {
+            position: p.to_array(),
+            quaternion_xyzw: [q.x, q.y, q.z, q.w],
             gripper_open: if rng.random_bool(0.5) { 1.0 } else { 0.0 },
             ignore_collisions: rng.random_bool(0.5),
-            motion: Motion::Planned,
+        }
+        .keyframe())
+    }
+}
+
+/// Replays the keyframes PerAct's heuristic finds in a recorded demo of the same task, seed
+/// and variation, each as the 9-number action a keyframe policy would give (RLBench's
+/// motion). Its success rate bounds what any keyframe policy trained on such demos can reach.
+pub struct ReplayPolicy {
+    dir: PathBuf,
+    actions: Result<Vec<Action>, String>,
+    next: usize,
+}
+
+impl ReplayPolicy {
+    /// Demos under `dir` (recorded with `kt demos --split test` for evaluation seeds).
+    pub fn new(dir: impl Into<PathBuf>) -> Self {
+        Self { dir: dir.into(), actions: Err("reset was not called".into()), next: 0 }
+    }
+
+    fn load(&self, task: &str, seed: u64, variation: usize) -> Result<Vec<Action>, String> {
+        let files = SampleStream::files(&self.dir).map_err(|e| e.to_string())?;
+        let suffix = format!("_seed_{seed}.mcap");
+        let mut candidates = files.iter().filter(|f| f.file_name().is_some_and(|n| n.to_string_lossy().ends_with(&suffix)));
+        let episode = candidates
+            .find_map(|f| {
+                read_episode(f).ok().filter(|e| {
+                    e.task() == Some(task) && e.seed() == Some(seed) && e.variation().unwrap_or(0) == variation
+                })
+            })
+            .ok_or_else(|| {
+                format!("no demo of {task}, seed {seed}, variation {variation} under {}", self.dir.display())
+            })?;
+        Ok(keyframe_actions(&episode))
+    }
+}
+
+/// The actions of a demo's discovered keyframes: the tool pose and gripper state at each
+/// keyframe, and the ignore-collisions flag of the frame before it (PerAct's labels).
+pub fn keyframe_actions(episode: &Episode) -> Vec<Action> {
+    episode
+        .discovered_keyframes()
+        .into_iter()
+        .map(|k| {
+            let f = &episode.frames[k];
+            let q = f.observation.tcp.rotation.normalize();
+            Action {
+                position: f.observation.tcp.translation.to_array(),
+                quaternion_xyzw: [q.x, q.y, q.z, q.w],
+                gripper_open: if f.observation.gripper_open { 1.0 } else { 0.0 },
+                ignore_collisions: episode.frames[k.saturating_sub(1)].ignore_collisions,
+            }
         })
+        .collect()
+}
+
+impl Policy for ReplayPolicy {
+    fn name(&self) -> String {
+        format!("replay:{}", self.dir.display())
+    }
+    fn reset(&mut self, episode: &TaskInstance) {
+        self.actions = self.load(&episode.task, episode.seed, episode.variation);
+        self.next = 0;
+    }
+    fn needs_images(&self) -> bool {
+        false
+    }
+    fn act(&mut self, _: &Observation) -> Result<Keyframe, String> {
+        let actions = self.actions.as_ref().map_err(|e| e.clone())?;
+        let a = actions.get(self.next).ok_or("the demo has no more keyframes")?;
+        self.next += 1;
+        Ok(a.keyframe())
     }
 }

@@ -1,5 +1,5 @@
-//! Evaluation: episodes of a policy on tasks, reset from test seeds, at most 25 keyframes each,
-//! success checked after every physics step; result files, summaries, plots, shards.
+//! Evaluation: episodes of a policy on tasks, run in [`crate::env::Env`] from test seeds;
+//! result files, summaries, plots, shards, and the reference policies.
 
 pub mod baselines;
 pub mod plot;
@@ -7,6 +7,6 @@ pub mod results;
 pub mod runner;
 pub mod stats;
 
-pub use baselines::{RandomPolicy, ScriptedPolicy};
+pub use baselines::{RandomPolicy, ReplayPolicy, ScriptedPolicy};
 pub use results::{merge, EpisodeRecord, RunInfo, Summary, TaskSummary};
-pub use runner::{run_batch, run_episode, BatchOptions, Shard};
+pub use runner::{record_of, run_batch, run_episode, BatchOptions, Shard, Variations};

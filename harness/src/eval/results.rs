@@ -2,6 +2,7 @@
 //! (what was run), and the summaries (`summary.md`, `.csv`, `.json`, written atomically).
 
 use super::stats::wilson95;
+use crate::env::{Failure, Placement, StepLog};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -12,19 +13,30 @@ pub struct EpisodeRecord {
     pub task: String,
     pub index: u64,
     pub seed: u64,
+    #[serde(default)]
+    pub variation: usize,
+    /// The variation's first language goal.
+    #[serde(default)]
+    pub description: String,
+    /// Where the task landed (none when no scene could be built).
+    #[serde(default)]
+    pub placement: Option<Placement>,
     pub success: bool,
     pub keyframes: usize,
-    /// Outcome of each executed keyframe (reached, planner_failure, ...).
-    pub outcomes: Vec<String>,
-    /// Why a failed episode ended: planner_failure, no_ik, outside_workspace, step_limit,
-    /// physics_instability, policy_error, crash, infeasible_scene.
-    pub failure: Option<String>,
+    /// Every action as executed (pose, gripper, ignore_collisions, motion) and its outcome.
+    #[serde(default)]
+    pub actions: Vec<StepLog>,
+    /// The named success conditions at the last check.
+    #[serde(default)]
+    pub conditions: Vec<(String, bool)>,
+    /// Why a failed episode ended.
+    pub failure: Option<Failure>,
     pub detail: String,
 }
 
 impl EpisodeRecord {
     pub fn planner_failure(&self) -> bool {
-        self.failure.as_deref() == Some("planner_failure")
+        self.failure == Some(Failure::PlannerFailure)
     }
 }
 
@@ -36,14 +48,26 @@ pub struct RunInfo {
     pub episodes: u64,
     pub base_seed: u64,
     pub split: String,
+    /// `"0"`, another index, or `"all"` (episode i runs variation i modulo the count).
+    #[serde(default = "default_variation")]
+    pub variation: String,
     pub max_keyframes: usize,
     pub git_commit: String,
     pub config: serde_json::Value,
 }
 
+fn default_variation() -> String {
+    "0".into()
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TaskSummary {
     pub task: String,
+    /// The variations its episodes ran, and the first one's language goal.
+    #[serde(default)]
+    pub variations: Vec<usize>,
+    #[serde(default)]
+    pub description: String,
     pub episodes: usize,
     pub successes: usize,
     pub success_rate: f64,
@@ -74,13 +98,18 @@ impl Summary {
             let planner = eps.iter().filter(|r| r.planner_failure()).count();
             let mut failures = BTreeMap::new();
             for r in &eps {
-                if let Some(f) = &r.failure {
-                    *failures.entry(f.clone()).or_insert(0) += 1;
+                if let Some(f) = r.failure {
+                    *failures.entry(f.name().to_string()).or_insert(0) += 1;
                 }
             }
+            let mut variations: Vec<usize> = eps.iter().map(|r| r.variation).collect();
+            variations.sort();
+            variations.dedup();
             let rate = |k: usize, n: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
             tasks.push(TaskSummary {
                 task: name.clone(),
+                description: eps.first().map(|r| r.description.clone()).unwrap_or_default(),
+                variations,
                 episodes: n,
                 successes: k,
                 success_rate: rate(k, n),
@@ -113,8 +142,8 @@ impl Summary {
     pub fn markdown(&self) -> String {
         let r = &self.run;
         let mut s = format!(
-            "# Evaluation: {}\n\n{} test episodes per task (split {}, base seed {}), at most {} keyframes each; commit {}.\n\n",
-            r.policy, r.episodes, r.split, r.base_seed, r.max_keyframes, r.git_commit
+            "# Evaluation: {}\n\n{} test episodes per task (split {}, base seed {}, variation {}), at most {} keyframes each; commit {}.\n\n",
+            r.policy, r.episodes, r.split, r.base_seed, r.variation, r.max_keyframes, r.git_commit
         );
         s += "| task | episodes | successes | success % | 95% interval | success % w/o planner failures | mean keyframes | failures |\n";
         s += "|---|---|---|---|---|---|---|---|\n";
@@ -211,8 +240,8 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<Summary, String> {
             .map_err(|e| format!("{}: cannot read run.json: {e}", d.display()))
             .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: run.json: {e}", d.display())))?;
         if let Some(r) = &run {
-            if (&r.policy, &r.tasks, r.episodes, r.base_seed, &r.split)
-                != (&info.policy, &info.tasks, info.episodes, info.base_seed, &info.split)
+            if (&r.policy, &r.tasks, r.episodes, r.base_seed, &r.split, &r.variation)
+                != (&info.policy, &info.tasks, info.episodes, info.base_seed, &info.split, &info.variation)
             {
                 return Err(format!(
                     "{}: a different run (policy, tasks or seeds differ from the first folder's)",

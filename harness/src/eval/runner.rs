@@ -1,14 +1,13 @@
 //! Running episodes and batches of episodes, with resume and shards.
 
 use super::results::{append_record, read_records, write_atomic, EpisodeRecord, RunInfo, Summary};
-use crate::camera::rlbench_cameras;
-use crate::demo::{observe, Split};
-use crate::execute::Outcome;
+use crate::demo::Split;
+use crate::env::{rollout, Env, EnvConfig, Failure, NoRolloutHooks, Rollout};
 use crate::policy::Policy;
-use crate::render::Renderer;
-use crate::task::{instantiate, Task, MAX_KEYFRAMES};
+use crate::task::{Task, MAX_KEYFRAMES};
 use std::collections::HashSet;
 use std::path::Path;
+use std::sync::Arc;
 
 /// Every `count`-th episode, starting at `index` (0-based).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,10 +51,44 @@ impl Shard {
     }
 }
 
+/// Which variations a batch runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variations {
+    One(usize),
+    /// Episode i runs variation i modulo the task's count.
+    All,
+}
+
+impl Variations {
+    /// `N` or `all`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "all" => Ok(Variations::All),
+            v => v.parse().map(Variations::One).map_err(|_| format!("--variation \"{s}\": expected a number or \"all\"")),
+        }
+    }
+
+    pub fn name(self) -> String {
+        match self {
+            Variations::One(v) => v.to_string(),
+            Variations::All => "all".into(),
+        }
+    }
+
+    /// The variation of episode `i` of `task`.
+    pub fn of_episode(self, task: &dyn Task, i: u64) -> usize {
+        match self {
+            Variations::One(v) => v,
+            Variations::All => (i % task.variation_count().max(1) as u64) as usize,
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct BatchOptions {
     pub episodes: u64,
     pub base_seed: u64,
+    pub variations: Variations,
     pub shard: Option<Shard>,
     pub resume: bool,
     pub max_keyframes: usize,
@@ -64,96 +97,47 @@ pub struct BatchOptions {
 
 impl Default for BatchOptions {
     fn default() -> Self {
-        Self { episodes: 25, base_seed: 0, shard: None, resume: false, max_keyframes: MAX_KEYFRAMES, image_size: 128 }
+        Self {
+            episodes: 25,
+            base_seed: 0,
+            variations: Variations::One(0),
+            shard: None,
+            resume: false,
+            max_keyframes: MAX_KEYFRAMES,
+            image_size: 128,
+        }
     }
 }
 
-fn outcome_name(o: Outcome) -> &'static str {
-    match o {
-        Outcome::Reached => "reached",
-        Outcome::Stopped => "success_mid_motion",
-        Outcome::OutsideWorkspace => "outside_workspace",
-        Outcome::NoIkSolution => "no_ik",
-        Outcome::PlannerFailure => "planner_failure",
-        Outcome::PhysicsInstability => "physics_instability",
-    }
-}
-
-/// One test episode: reset from `seed`, at most `max_keyframes` actions of `policy`, success
-/// checked after every physics step. Policy errors end the episode as failures; panics are
-/// left to the caller.
-pub fn run_episode(
-    task: &dyn Task,
-    index: u64,
-    seed: u64,
-    policy: &mut dyn Policy,
-    renderer: Option<&mut Renderer>,
-    max_keyframes: usize,
-    image_size: u32,
-) -> EpisodeRecord {
-    let mut record = EpisodeRecord {
-        task: task.name().to_string(),
+/// The record of one finished rollout.
+pub fn record_of(index: u64, rollout: &Rollout) -> EpisodeRecord {
+    let info = &rollout.info;
+    EpisodeRecord {
+        task: info.task.clone(),
         index,
-        seed,
-        success: false,
-        keyframes: 0,
-        outcomes: Vec::new(),
-        failure: None,
-        detail: String::new(),
-    };
-    let mut inst = match instantiate(task, seed) {
-        Ok(i) => i,
-        Err(e) => {
-            record.failure = Some("infeasible_scene".into());
-            record.detail = e.to_string();
-            return record;
-        }
-    };
-    policy.reset(&inst);
-    let cameras = rlbench_cameras(image_size, image_size);
-    let mut renderer = renderer;
-    let mut success = inst.evaluate().success;
-    while !success && record.keyframes < max_keyframes {
-        let obs = match observe(&inst.world, renderer.as_deref_mut(), &cameras) {
-            Ok(o) => o,
-            Err(e) => {
-                record.failure = Some("crash".into());
-                record.detail = e.to_string();
-                return record;
-            }
-        };
-        let kf = match policy.act(&obs) {
-            Ok(k) => k,
-            Err(e) => {
-                record.failure = Some("policy_error".into());
-                record.detail = e;
-                return record;
-            }
-        };
-        let r = inst.run([kf], 1, &mut |_, _| {});
-        record.keyframes += 1;
-        if let Some(rep) = r.reports.first() {
-            record.outcomes.push(outcome_name(rep.outcome).to_string());
-            if rep.outcome.is_failure() {
-                record.failure = Some(outcome_name(rep.outcome).to_string());
-                record.detail = rep.detail.clone();
-                return record;
-            }
-        }
-        success = r.success;
+        seed: info.seed,
+        variation: info.variation,
+        description: info.descriptions.first().cloned().unwrap_or_default(),
+        placement: (info.failure != Some(Failure::InfeasibleScene)).then_some(info.placement),
+        success: rollout.success,
+        keyframes: rollout.steps.len(),
+        actions: rollout.steps.clone(),
+        conditions: info.evaluation.conditions.clone(),
+        failure: if rollout.success { None } else { info.failure.or(Some(Failure::StepLimit)) },
+        detail: if rollout.success { String::new() } else { info.detail.clone() },
     }
-    record.success = success;
-    if !success {
-        record.failure = Some("step_limit".into());
-    }
-    record
+}
+
+/// One test episode of `policy` in `env` (see [`rollout`]). Panics are left to the caller.
+pub fn run_episode(env: &mut Env, index: u64, seed: u64, variation: usize, policy: &mut dyn Policy) -> EpisodeRecord {
+    record_of(index, &rollout(env, policy, seed, variation, &mut NoRolloutHooks))
 }
 
 /// Runs (or resumes) every episode of `tasks` that belongs to the shard, appending each
 /// record to `out/episodes.jsonl` as it finishes, then writes the summaries. An episode that
 /// panics is recorded as a crash and the batch goes on.
 pub fn run_batch(
-    tasks: &[Box<dyn Task>],
+    tasks: &[Arc<dyn Task>],
     policy: &mut dyn Policy,
     options: &BatchOptions,
     info: RunInfo,
@@ -180,9 +164,13 @@ pub fn run_batch(
             && (old.policy != info.policy
                 || old.tasks != info.tasks
                 || old.episodes != info.episodes
-                || old.base_seed != info.base_seed)
+                || old.base_seed != info.base_seed
+                || old.variation != info.variation)
         {
-            return Err(format!("{}: --resume of a different run (policy, tasks or seeds differ)", out.display()));
+            return Err(format!(
+                "{}: --resume of a different run (policy, tasks, seeds or variations differ)",
+                out.display()
+            ));
         }
     }
     write_atomic(&run_path, serde_json::to_string_pretty(&info).expect("serializable").as_bytes())
@@ -196,26 +184,26 @@ pub fn run_batch(
     write_atomic(&episodes_path, clean.as_bytes()).map_err(|e| format!("{}: {e}", episodes_path.display()))?;
     let done: HashSet<(String, u64)> = existing.iter().map(|r| (r.task.clone(), r.index)).collect();
     let mut records = existing;
-    let mut renderer: Option<Renderer> = None;
+    let config = EnvConfig {
+        render: policy.needs_images(),
+        image_size: options.image_size,
+        max_steps: Some(options.max_keyframes),
+    };
+    let mut env: Option<Env> = None;
     for task in tasks {
+        match env.as_mut() {
+            Some(e) => e.set_task(task.clone()),
+            None => env = Some(Env::new(task.clone(), config.clone())),
+        }
+        let env = env.as_mut().expect("just set");
         for i in 0..options.episodes {
             if options.shard.is_some_and(|s| !s.includes(i)) || done.contains(&(task.name().to_string(), i)) {
                 continue;
             }
             let seed = Split::Test.episode_seed(options.base_seed, i);
-            if policy.needs_images() && renderer.is_none() {
-                renderer = Some(Renderer::new(options.image_size, options.image_size, 4).map_err(|e| e.to_string())?);
-            }
+            let variation = options.variations.of_episode(task.as_ref(), i);
             let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                run_episode(
-                    task.as_ref(),
-                    i,
-                    seed,
-                    policy,
-                    renderer.as_mut(),
-                    options.max_keyframes,
-                    options.image_size,
-                )
+                run_episode(env, i, seed, variation, policy)
             }));
             let record = result.unwrap_or_else(|panic| {
                 let msg = panic
@@ -227,10 +215,14 @@ pub fn run_batch(
                     task: task.name().to_string(),
                     index: i,
                     seed,
+                    variation,
+                    description: String::new(),
+                    placement: None,
                     success: false,
                     keyframes: 0,
-                    outcomes: Vec::new(),
-                    failure: Some("crash".into()),
+                    actions: Vec::new(),
+                    conditions: Vec::new(),
+                    failure: Some(Failure::Crash),
                     detail: msg,
                 }
             });
