@@ -6,6 +6,7 @@ use harness::pointcloud::PointCloud;
 use harness::render::{CameraImage, Renderer};
 use harness::robot::{top_down, Robot};
 use harness::scenarios;
+use harness::scene::SceneBuilder;
 use harness::voxel::{VoxelGrid, CH_OCCUPANCY, CH_RGB, SCENE_MAX, SCENE_MIN};
 use harness::world::{BodyKind, ObjectSpec, World, WorldConfig, TABLE_TOP};
 use std::sync::Mutex;
@@ -67,7 +68,7 @@ fn depth_matches_ray_casting_on_the_table_scene() {
 
 #[test]
 fn depth_matches_ray_casting_with_the_robot_in_view() {
-    let mut world = scenarios::render_scene(2).unwrap();
+    let mut world = SceneBuilder::new(scenarios::render_scene(2).unwrap());
     // The arm reaching forward and low, in front of every fixed camera.
     let target = DPose3::from_parts(DVec3::new(0.35, -0.1, TABLE_TOP + 0.15), top_down(0.4));
     let q = world.robot.ik(&target, &world.robot.home.clone())[0].clone();
@@ -77,7 +78,8 @@ fn depth_matches_ray_casting_with_the_robot_in_view() {
 
 #[test]
 fn depth_matches_ray_casting_with_the_wrist_camera_close_to_an_object() {
-    let (mut world, block) = scenarios::pick_scene(5).unwrap();
+    let (world, block) = scenarios::pick_scene(5).unwrap();
+    let mut world = SceneBuilder::new(world);
     let p = world.object_pose(block).translation;
     let target = DPose3::from_parts(p + DVec3::new(0.0, 0.0, 0.06), top_down(0.0));
     let q = world.robot.ik(&target, &world.robot.home.clone())[0].clone();
@@ -91,13 +93,13 @@ fn depth_matches_ray_casting_with_the_wrist_camera_close_to_an_object() {
 
 /// A robot standing far from the table, so the scene bounds hold only the table and what is
 /// placed on it.
-fn empty_table() -> World {
+fn empty_table() -> SceneBuilder {
     let mut robot = Robot::ur5_robotiq().unwrap();
     robot.base_pose = DPose3::from_translation(DVec3::new(-4.0, 3.0, 0.0));
-    World::new(robot, WorldConfig::default(), 0)
+    SceneBuilder::new(World::new(robot, WorldConfig::default(), 0))
 }
 
-fn green_box(world: &mut World, centre: DVec3, half: DVec3) {
+fn green_box(world: &mut SceneBuilder, centre: DVec3, half: DVec3) {
     let mut spec =
         ObjectSpec::cuboid("green_box", half, DPose3::from_parts(centre, DQuat::IDENTITY), 0.1, [0.0, 1.0, 0.0, 1.0]);
     spec.kind = BodyKind::Fixed;

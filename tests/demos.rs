@@ -12,7 +12,7 @@ fn record(task: &str, seed: u64, split: Split) -> RecordedEpisode {
     let mut guard = RENDERER.lock().unwrap_or_else(|e| e.into_inner());
     let r = guard.get_or_insert_with(|| Renderer::new(128, 128, 4).expect("a wgpu adapter (mesa-vulkan-drivers)"));
     let t = tasks::by_name(task).unwrap();
-    record_episode(t.as_ref(), seed, split, &DemoConfig::default(), r).unwrap()
+    record_episode(t, seed, 0, split, &DemoConfig::default(), r).unwrap()
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -37,7 +37,8 @@ fn round_trip_keeps_images_and_actions_exactly() {
     let back = read_episode(&path).unwrap();
     assert_eq!(back.frames.len(), ep.frames.len());
     assert_eq!(back.actions, ep.actions);
-    for (a, b) in ep.frames.iter().zip(&back.frames) {
+    for (fa, fb) in ep.frames.iter().zip(&back.frames) {
+        let (a, b) = (&fa.observation, &fb.observation);
         assert_eq!(a.images.len(), 4);
         for (ia, ib) in a.images.iter().zip(&b.images) {
             assert_eq!(ia.name, ib.name);
@@ -48,11 +49,13 @@ fn round_trip_keeps_images_and_actions_exactly() {
             let (pa, pb) = (ia.pose, ib.pose);
             assert_eq!((pa.translation, pa.rotation), (pb.translation, pb.rotation));
         }
-        assert_eq!(a.q, b.joint_positions);
-        assert_eq!(a.qdot, b.joint_velocities);
+        assert_eq!(a.joint_positions, b.joint_positions);
+        assert_eq!(a.joint_velocities, b.joint_velocities);
         assert_eq!(a.tcp.translation, b.tcp.translation);
         assert_eq!(a.gripper_open_fraction, b.gripper_open_fraction);
-        assert_eq!(a.ignore_collisions, b.ignore_collisions);
+        assert_eq!(a.gripper_open, b.gripper_open);
+        assert_eq!(a.step, b.step);
+        assert_eq!(fa.ignore_collisions, fb.ignore_collisions);
     }
     assert_eq!(back.task(), Some("close_jar"));
     assert_eq!(back.seed(), Some(1));
@@ -62,7 +65,7 @@ fn round_trip_keeps_images_and_actions_exactly() {
     // One sample per keyframe, each from the frame the previous keyframe ended on.
     let samples = back.samples();
     assert_eq!(samples.len(), ep.actions.len());
-    assert_eq!(samples[0].observation.time, back.frames[0].time);
+    assert_eq!(samples[0].observation.time, back.frames[0].observation.time);
     for w in samples.windows(2) {
         assert_eq!(w[1].observation, w[0].next_observation);
     }
@@ -178,15 +181,15 @@ fn a_test_episode_resets_to_the_recorded_scene_bit_for_bit() {
     let (_, path) = written("place_wine_at_rack_location", seed, Split::Test, &dir);
     let ep = read_episode(&path).unwrap();
     let t = tasks::by_name(ep.task().unwrap()).unwrap();
-    let inst = harness::task::instantiate(t.as_ref(), ep.seed().unwrap()).unwrap();
+    let inst = harness::task::instantiate(t.as_ref(), ep.seed().unwrap(), ep.variation().unwrap()).unwrap();
     let first = &ep.frames[0];
-    for (i, o) in inst.world.objects.iter().enumerate() {
+    for (i, o) in inst.world.objects().iter().enumerate() {
         let recorded = first.transforms[&format!("obj/{}", o.name)];
         let now = inst.world.object_pose(i);
         assert_eq!(recorded.translation, now.translation, "{}", o.name);
         assert_eq!(recorded.rotation, now.rotation, "{}", o.name);
     }
-    assert_eq!(first.joint_positions, inst.world.arm_q().to_vec());
+    assert_eq!(first.observation.joint_positions, inst.world.arm_q().to_vec());
 }
 
 #[test]

@@ -4,6 +4,7 @@ use harness::eval::{merge, run_batch, BatchOptions, RandomPolicy, RunInfo, Scrip
 use harness::policy::Policy;
 use harness::task::{Task, TaskInstance};
 use std::path::PathBuf;
+use std::sync::Arc;
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("kt-eval-{}-{name}", std::process::id()));
@@ -11,13 +12,14 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-fn info(policy: &str, tasks: &[Box<dyn Task>], episodes: u64) -> RunInfo {
+fn info(policy: &str, tasks: &[Arc<dyn Task>], episodes: u64) -> RunInfo {
     RunInfo {
         policy: policy.into(),
         tasks: tasks.iter().map(|t| t.name().to_string()).collect(),
         episodes,
         base_seed: 0,
         split: "test".into(),
+        variation: "0".into(),
         max_keyframes: 25,
         git_commit: "test".into(),
         config: serde_json::json!({}),
@@ -26,7 +28,7 @@ fn info(policy: &str, tasks: &[Box<dyn Task>], episodes: u64) -> RunInfo {
 
 fn run(
     policy: &mut dyn Policy,
-    tasks: &[Box<dyn Task>],
+    tasks: &[Arc<dyn Task>],
     episodes: u64,
     shard: Option<Shard>,
     resume: bool,
@@ -67,7 +69,7 @@ fn a_random_policy_scores_at_most_5_percent() {
 
 #[test]
 fn two_shards_merged_equal_the_unsharded_run() {
-    let tasks: Vec<Box<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap(), tasks::by_name("close_jar").unwrap()];
+    let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap(), tasks::by_name("close_jar").unwrap()];
     let whole = run(&mut ScriptedPolicy::default(), &tasks, 6, None, false, &scratch("whole"));
     let (a, b) = (scratch("shard0"), scratch("shard1"));
     let s0 = run(&mut ScriptedPolicy::default(), &tasks, 6, Some(Shard { index: 0, count: 2 }), false, &a);
@@ -105,7 +107,7 @@ impl Policy for Crashing {
 
 #[test]
 fn a_panicking_episode_is_recorded_and_the_run_goes_on() {
-    let tasks: Vec<Box<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
+    let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
     let crash_seed = harness::demo::Split::Test.episode_seed(0, 2);
     let mut p = Crashing { inner: ScriptedPolicy::default(), crash_seed, seed: 0 };
     let out = scratch("crash");
@@ -120,7 +122,7 @@ fn a_panicking_episode_is_recorded_and_the_run_goes_on() {
 
 #[test]
 fn a_run_killed_midway_and_resumed_gives_the_same_summary() {
-    let tasks: Vec<Box<dyn Task>> =
+    let tasks: Vec<Arc<dyn Task>> =
         vec![tasks::by_name("push_buttons").unwrap(), tasks::by_name("reach_and_drag").unwrap()];
     let full = run(&mut ScriptedPolicy::default(), &tasks, 5, None, false, &scratch("full"));
     // Stop after 4 episodes, with half of the fifth line written.

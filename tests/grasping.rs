@@ -125,13 +125,3 @@ fn a_monitor_can_stop_a_motion() {
     assert_eq!(r.steps, 10);
 }
 
-#[test]
-fn a_runaway_body_is_reported_as_physics_instability() {
-    let (mut world, block) = pick_scene(2).unwrap();
-    let kf = pick_keyframes(&world, block)[0].clone();
-    let body = world.objects[block].body;
-    world.physics.bodies[body].set_linvel(rapier3d::math::Vec3::new(0.0, 0.0, 500.0), true);
-    let r = world.execute_keyframe(&kf, &mut |_| StepControl::Continue);
-    assert_eq!(r.outcome, Outcome::PhysicsInstability);
-    assert!(r.detail.contains("block"), "{}", r.detail);
-}

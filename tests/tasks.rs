@@ -1,27 +1,56 @@
 //! Per-task regression tests: initial states are not successes, scripted demos succeed,
 //! sabotaged demos fail, and seeds reproduce episodes exactly.
 
+use harness::env::{rollout, Env, EnvConfig, NoRolloutHooks};
 use harness::math::DVec3;
-use harness::task::{instantiate, MAX_KEYFRAMES};
+use harness::observation::Observation;
+use harness::policy::Policy;
+use harness::task::{instantiate, TaskInstance, MAX_KEYFRAMES};
 use harness::Keyframe;
 
 const SEEDS: u64 = 20;
 
+/// The scripted demo with its keyframes edited.
+struct Edited<'a> {
+    edit: &'a dyn Fn(&mut Vec<Keyframe>),
+    keyframes: Vec<Keyframe>,
+}
+
+impl Policy for Edited<'_> {
+    fn name(&self) -> String {
+        "edited".into()
+    }
+    fn reset(&mut self, e: &TaskInstance) {
+        self.keyframes = e.demo_keyframes();
+        (self.edit)(&mut self.keyframes);
+        self.keyframes.reverse();
+    }
+    fn needs_images(&self) -> bool {
+        false
+    }
+    fn act(&mut self, _: &Observation) -> Result<Keyframe, String> {
+        self.keyframes.pop().ok_or_else(|| "no more keyframes".into())
+    }
+}
+
 fn run(task: &str, seed: u64, edit: &dyn Fn(&mut Vec<Keyframe>)) -> (bool, usize, String) {
     let t = tasks::by_name(task).unwrap();
-    let mut inst = instantiate(t.as_ref(), seed).unwrap_or_else(|e| panic!("{e}"));
-    let mut keyframes: Vec<Keyframe> = inst.demo.iter().map(|s| s.keyframe.clone()).collect();
-    edit(&mut keyframes);
-    let r = inst.run(keyframes, MAX_KEYFRAMES, &mut |_, _| {});
-    let why =
-        format!("{}\n{:?}", r.evaluation, r.reports.iter().map(|k| (k.outcome, k.detail.clone())).collect::<Vec<_>>());
-    (r.success, r.keyframes_used, why)
+    let mut env = Env::new(t, EnvConfig { render: false, ..Default::default() });
+    let r = rollout(&mut env, &mut Edited { edit, keyframes: Vec::new() }, seed, 0, &mut NoRolloutHooks);
+    let why = format!(
+        "{}\n{:?} {}\n{:?}",
+        r.info.evaluation,
+        r.info.failure,
+        r.info.detail,
+        r.reports.iter().map(|k| (k.outcome, k.detail.clone())).collect::<Vec<_>>()
+    );
+    (r.success, r.steps.len(), why)
 }
 
 fn initial_states_are_not_successes(task: &str) {
     for seed in 0..SEEDS {
         let t = tasks::by_name(task).unwrap();
-        let mut inst = instantiate(t.as_ref(), seed).unwrap();
+        let mut inst = instantiate(t.as_ref(), seed, 0).unwrap();
         let e = inst.evaluate();
         assert!(!e.success, "{task} seed {seed} starts solved:\n{e}");
     }
@@ -72,15 +101,16 @@ fn releasing_off_target_fails(task: &str, n: usize, offset: DVec3) {
 fn same_seed_same_episode(task: &str) {
     let final_state = || {
         let t = tasks::by_name(task).unwrap();
-        let mut inst = instantiate(t.as_ref(), 3).unwrap();
-        inst.run_demo(&mut |_, _| {});
-        let poses: Vec<_> = (0..inst.world.objects.len())
+        let mut env = Env::new(t, EnvConfig { render: false, ..Default::default() });
+        rollout(&mut env, &mut harness::eval::ScriptedPolicy::default(), 3, 0, &mut NoRolloutHooks);
+        let world = env.world().unwrap();
+        let poses: Vec<_> = (0..world.objects().len())
             .map(|o| {
-                let p = inst.world.object_pose(o);
+                let p = world.object_pose(o);
                 (p.translation.to_array(), p.rotation.to_array())
             })
             .collect();
-        (poses, inst.world.arm_q().to_vec(), inst.world.steps())
+        (poses, world.arm_q().to_vec(), world.steps())
     };
     assert_eq!(final_state(), final_state());
 }

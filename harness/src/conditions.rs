@@ -95,6 +95,9 @@ pub enum Condition {
     /// Members must become true in order, each at some check; true once the last has been.
     /// `next` is the first member not yet seen true.
     Sequence { members: Vec<Condition>, next: usize },
+    /// A test on the world that the vocabulary above does not express (a task's own
+    /// `success()` override in RLBench).
+    Custom { holds: fn(&World) -> bool },
 }
 
 impl Condition {
@@ -145,6 +148,7 @@ impl Condition {
                 }
                 *next >= members.len()
             }
+            Condition::Custom { holds } => holds(world),
         }
     }
 }

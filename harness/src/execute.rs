@@ -429,3 +429,21 @@ fn planning_checker<'a>(checker: &Checker<'a>, start: &[f64]) -> Checker<'a> {
     let model = checker.model.for_planning(&poses, &checker.obstacles, checker.ignore_objects);
     Checker { model, obstacles: checker.obstacles.clone(), ..*checker }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenarios::{pick_keyframes, pick_scene};
+
+    // Needs the rapier world's bodies, which only this crate may touch.
+    #[test]
+    fn a_runaway_body_is_reported_as_physics_instability() {
+        let (mut world, block) = pick_scene(2).unwrap();
+        let kf = pick_keyframes(&world, block)[0].clone();
+        let body = world.objects[block].body;
+        world.physics.bodies[body].set_linvel(rapier3d::math::Vec3::new(0.0, 0.0, 500.0), true);
+        let r = world.execute_keyframe(&kf, &mut |_| StepControl::Continue);
+        assert_eq!(r.outcome, Outcome::PhysicsInstability);
+        assert!(r.detail.contains("block"), "{}", r.detail);
+    }
+}
