@@ -115,9 +115,83 @@ fn same_seed_same_episode(task: &str) {
     assert_eq!(final_state(), final_state());
 }
 
+/// The range of task-frame centres, per axis, at which the task's footprint fits strictly
+/// inside the workspace rectangle for some yaw of its range (a fine grid of yaws).
+fn feasible_centre_range(task: &dyn harness::task::Task) -> [(f64, f64); 2] {
+    use harness::task::{WORKSPACE_CENTRE, WORKSPACE_SIZE};
+    let (lo, hi) = task.footprint();
+    let (ymin, ymax) = task.yaw_range();
+    let mut range = [(f64::INFINITY, f64::NEG_INFINITY); 2];
+    for k in 0..=20_000 {
+        let yaw = ymin + (ymax - ymin) * k as f64 / 20_000.0;
+        let (s, c) = yaw.sin_cos();
+        let xs = [lo[0], hi[0]];
+        let ys = [lo[1], hi[1]];
+        let mut ext = [(f64::INFINITY, f64::NEG_INFINITY); 2];
+        for x in xs {
+            for y in ys {
+                let p = [c * x - s * y, s * x + c * y];
+                for a in 0..2 {
+                    ext[a] = (ext[a].0.min(p[a]), ext[a].1.max(p[a]));
+                }
+            }
+        }
+        let fit: Vec<(f64, f64)> = (0..2)
+            .map(|a| {
+                (
+                    WORKSPACE_CENTRE[a] - WORKSPACE_SIZE[a] / 2.0 - ext[a].0,
+                    WORKSPACE_CENTRE[a] + WORKSPACE_SIZE[a] / 2.0 - ext[a].1,
+                )
+            })
+            .collect();
+        if fit.iter().all(|(l, h)| h > l) {
+            for a in 0..2 {
+                range[a] = (range[a].0.min(fit[a].0), range[a].1.max(fit[a].1));
+            }
+        }
+    }
+    range
+}
+
+/// Over 200 seeds, the task frame's x and y each spread over at least 60% of the feasible
+/// range, and no coordinate (to the micrometre) recurs in more than 5% of the seeds: a clamp
+/// to a midpoint or a border would.
+fn placement_covers_the_workspace(task: &str) {
+    let t = tasks::by_name(task).unwrap();
+    let range = feasible_centre_range(t.as_ref());
+    assert!(range.iter().all(|(l, h)| h > l), "{task}: its footprint fits the workspace at no yaw");
+    let mut xy: Vec<[f64; 2]> = Vec::new();
+    for seed in 0..200 {
+        let inst = instantiate(t.as_ref(), seed, 0).unwrap_or_else(|e| panic!("{e}"));
+        let p = inst.task_pose.translation;
+        xy.push([p.x, p.y]);
+    }
+    for a in 0..2 {
+        let (lo, hi) = xy.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[a]), h.max(p[a])));
+        let coverage = (hi - lo) / (range[a].1 - range[a].0);
+        assert!(
+            coverage >= 0.6,
+            "{task}: axis {a} covers {:.0}% of [{:.3}, {:.3}] ({lo:.3} to {hi:.3})",
+            coverage * 100.0,
+            range[a].0,
+            range[a].1
+        );
+        let mut counts = std::collections::HashMap::new();
+        for p in &xy {
+            *counts.entry((p[a] * 1e6).round() as i64).or_insert(0usize) += 1;
+        }
+        let most = counts.values().max().copied().unwrap_or(0);
+        assert!(most <= 10, "{task}: axis {a} sits at one value in {most} of 200 seeds");
+    }
+}
+
 macro_rules! task_tests {
     ($module:ident, $name:literal, $($extra:tt)*) => {
         mod $module {
+            #[test]
+            fn placement_covers_the_workspace() {
+                super::placement_covers_the_workspace($name);
+            }
             #[test]
             fn initial_states_are_not_successes() {
                 super::initial_states_are_not_successes($name);
