@@ -122,6 +122,10 @@ enum Command {
         /// A variation index, or "all" (episode i runs variation i modulo the count).
         #[arg(long, default_value = "0")]
         variation: String,
+        /// Let ignore_collisions skip the table too, as RLBench does (off: the arm is kinematic
+        /// and would be driven through the table top).
+        #[arg(long)]
+        ignore_collisions_skips_table: bool,
         /// Base seed of the test episodes (test seeds are disjoint from training seeds).
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -221,7 +225,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::RunDemo { task, seed, variation } => run_demo(&task, seed, &variation),
-        Command::Eval { task, policy, episodes, variation, seed, out, resume, shard, shards } => {
+        Command::Eval { task, policy, episodes, variation, ignore_collisions_skips_table, seed, out, resume, shard, shards } => {
             // Without --out, results go to a folder named after the run, and a rerun of the
             // same command continues (or just re-summarizes) it.
             let (out, resume) = match out {
@@ -234,7 +238,15 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 }
             };
             let variations = harness::eval::Variations::parse(&variation).map_err(anyhow::Error::msg)?;
-            eval(&task, &policy, episodes, variations, seed, &out, resume, shard, shards)
+            let options = harness::eval::BatchOptions {
+                episodes,
+                base_seed: seed,
+                variations,
+                resume,
+                ignore_collisions_skips_table,
+                ..Default::default()
+            };
+            eval(&task, &policy, options, &out, shard, shards)
         }
         Command::Results { what: ResultsWhat::Merge { dirs, out } } => {
             let refs: Vec<&std::path::Path> = dirs.iter().map(|d| d.as_path()).collect();
@@ -870,19 +882,16 @@ fn peak_resident_bytes() -> Option<u64> {
     Some(kib * 1024)
 }
 
-#[allow(clippy::too_many_arguments)]
 fn eval(
     task_names: &[String],
     policy_spec: &str,
-    episodes: u64,
-    variations: harness::eval::Variations,
-    seed: u64,
+    mut options: harness::eval::BatchOptions,
     out: &std::path::Path,
-    resume: bool,
     shard: Option<String>,
     shards: Option<u64>,
 ) -> Result<ExitCode> {
-    use harness::eval::{run_batch, BatchOptions, RandomPolicy, ReplayPolicy, RunInfo, ScriptedPolicy, Shard};
+    let (episodes, variations, seed) = (options.episodes, options.variations, options.base_seed);
+    use harness::eval::{run_batch, RandomPolicy, ReplayPolicy, RunInfo, ScriptedPolicy, Shard};
     use std::sync::Arc;
     let task_list: Vec<Arc<dyn harness::task::Task>> = if task_names.is_empty() {
         tasks::all()
@@ -898,7 +907,7 @@ fn eval(
             bail!("{} has variations 0 to {} (got {v})", t.name(), t.variation_count() - 1);
         }
     }
-    let options = BatchOptions { episodes, base_seed: seed, variations, shard, resume, ..Default::default() };
+    options.shard = shard;
     let mut total = Vec::new();
     let start = Instant::now();
     // One run per policy instance: the transporter has one checkpoint per task.
@@ -948,6 +957,7 @@ fn eval(
             base_seed: seed,
             split: "test".into(),
             variation: variations.name(),
+            ignore_collisions_skips_table: options.ignore_collisions_skips_table,
             max_keyframes: options.max_keyframes,
             git_commit: git_commit(),
             config,

@@ -266,7 +266,7 @@ fn a_planner_failure_terminates_the_episode() {
 #[test]
 fn reset_twice_with_one_seed_gives_identical_observations() {
     let task = tasks::by_name("close_jar").unwrap();
-    let mut env = Env::new(task, EnvConfig { render: true, image_size: 64, max_steps: None });
+    let mut env = Env::new(task, EnvConfig { render: true, image_size: 64, ..Default::default() });
     let (a, ia) = env.reset(11, 3).unwrap();
     // Move things, then reset again.
     let first = env.episode().unwrap().demo[0].keyframe.clone();

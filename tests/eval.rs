@@ -20,6 +20,7 @@ fn info(policy: &str, tasks: &[Arc<dyn Task>], episodes: u64) -> RunInfo {
         base_seed: 0,
         split: "test".into(),
         variation: "0".into(),
+        ignore_collisions_skips_table: false,
         max_keyframes: 25,
         git_commit: "test".into(),
         config: serde_json::json!({}),

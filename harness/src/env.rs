@@ -23,8 +23,8 @@ use crate::math::{DPose3, DQuat, DVec3};
 use crate::observation::{capture, object_poses, Observation};
 use crate::policy::Policy;
 use crate::render::Renderer;
-use crate::task::{instantiate, Task, TaskError, TaskInstance};
-use crate::world::World;
+use crate::task::{instantiate_with, Task, TaskError, TaskInstance};
+use crate::world::{World, WorldConfig};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::sync::Arc;
@@ -37,11 +37,13 @@ pub struct EnvConfig {
     pub image_size: u32,
     /// Step limit; `None` takes the task's [`Task::max_keyframes`].
     pub max_steps: Option<usize>,
+    /// Physics, planner and workspace settings of every episode's world.
+    pub world: WorldConfig,
 }
 
 impl Default for EnvConfig {
     fn default() -> Self {
-        Self { render: true, image_size: 128, max_steps: None }
+        Self { render: true, image_size: 128, max_steps: None, world: WorldConfig::default() }
     }
 }
 
@@ -310,7 +312,7 @@ impl Env {
     /// Builds the episode of `variation` for `seed`: the same arguments give the same episode.
     pub fn reset(&mut self, seed: u64, variation: usize) -> Result<(Observation, Info), EnvError> {
         self.episode = None;
-        let mut inst = instantiate(self.task.as_ref(), seed, variation)?;
+        let mut inst = instantiate_with(self.task.as_ref(), seed, variation, &self.config.world)?;
         self.evaluation = inst.evaluate();
         self.episode = Some(inst);
         self.steps = 0;

@@ -153,9 +153,13 @@ fn mix(seed: u64, k: u64) -> u64 {
 
 impl World {
     fn checker(&self, ignore_objects: bool) -> Checker<'_> {
+        let mut obstacles = self.obstacles();
+        if ignore_objects && self.config.ignore_collisions_skips_table {
+            obstacles.retain(|o| o.class != crate::collision::ObstacleClass::Table);
+        }
         Checker {
             model: self.robot_collision_model(),
-            obstacles: self.obstacles(),
+            obstacles,
             robot: &self.robot,
             gripper: self.gripper_value(),
             ignore_objects,

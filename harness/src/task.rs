@@ -173,6 +173,16 @@ pub const MAX_RESAMPLES: usize = 40;
 /// randomization, resampling (deterministically) until every scripted keyframe is inside the
 /// workspace and has a plan, then lets objects settle for 10 steps.
 pub fn instantiate(task: &dyn Task, seed: u64, variation: usize) -> Result<TaskInstance, TaskError> {
+    instantiate_with(task, seed, variation, &crate::world::WorldConfig::default())
+}
+
+/// [`instantiate`] in a world with `config`.
+pub fn instantiate_with(
+    task: &dyn Task,
+    seed: u64,
+    variation: usize,
+    config: &crate::world::WorldConfig,
+) -> Result<TaskInstance, TaskError> {
     if variation >= task.variation_count() {
         return Err(TaskError::UnknownVariation {
             task: task.name().to_string(),
@@ -189,7 +199,7 @@ pub fn instantiate(task: &dyn Task, seed: u64, variation: usize) -> Result<TaskI
     }
     let mut last = String::new();
     for attempt in 0..MAX_RESAMPLES {
-        let world = World::new(robot.clone(), crate::world::WorldConfig::default(), mix(seed, attempt as u64));
+        let world = World::new(robot.clone(), config.clone(), mix(seed, attempt as u64));
         let Some(t) = place_task(task, &mut rng) else {
             last = format!("the footprint fits the workspace at none of {PLACEMENT_TRIES} yaws");
             continue;

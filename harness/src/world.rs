@@ -52,6 +52,9 @@ pub struct WorldConfig {
     pub workspace: Workspace,
     /// A free body faster than this (m/s) means the simulation blew up.
     pub max_body_speed: f32,
+    /// With ignore_collisions, skip the table and floor too, as RLBench does (it checks nothing
+    /// then). Off by default: the kinematic arm would be driven through the table top.
+    pub ignore_collisions_skips_table: bool,
 }
 
 impl Default for WorldConfig {
@@ -64,6 +67,7 @@ impl Default for WorldConfig {
             planner: PlannerConfig::default(),
             workspace: Workspace::default(),
             max_body_speed: 25.0,
+            ignore_collisions_skips_table: false,
         }
     }
 }

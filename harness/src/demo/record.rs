@@ -178,7 +178,7 @@ pub fn record_episode(
     renderer: &mut Renderer,
 ) -> Result<RecordedEpisode, DemoError> {
     let name = task.name().to_string();
-    let mut env = Env::new(task, EnvConfig { render: false, image_size: config.image_size, max_steps: None });
+    let mut env = Env::new(task, EnvConfig { render: false, image_size: config.image_size, ..Default::default() });
     let mut recorder = Recorder {
         renderer,
         cameras: rlbench_cameras(config.image_size, config.image_size),

@@ -51,6 +51,9 @@ pub struct RunInfo {
     /// `"0"`, another index, or `"all"` (episode i runs variation i modulo the count).
     #[serde(default = "default_variation")]
     pub variation: String,
+    /// Whether ignore_collisions skipped the table too (RLBench's exact rule).
+    #[serde(default)]
+    pub ignore_collisions_skips_table: bool,
     pub max_keyframes: usize,
     pub git_commit: String,
     pub config: serde_json::Value,
@@ -240,8 +243,16 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<Summary, String> {
             .map_err(|e| format!("{}: cannot read run.json: {e}", d.display()))
             .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: run.json: {e}", d.display())))?;
         if let Some(r) = &run {
-            if (&r.policy, &r.tasks, r.episodes, r.base_seed, &r.split, &r.variation)
-                != (&info.policy, &info.tasks, info.episodes, info.base_seed, &info.split, &info.variation)
+            if (&r.policy, &r.tasks, r.episodes, r.base_seed, &r.split, &r.variation, r.ignore_collisions_skips_table)
+                != (
+                    &info.policy,
+                    &info.tasks,
+                    info.episodes,
+                    info.base_seed,
+                    &info.split,
+                    &info.variation,
+                    info.ignore_collisions_skips_table,
+                )
             {
                 return Err(format!(
                     "{}: a different run (policy, tasks or seeds differ from the first folder's)",

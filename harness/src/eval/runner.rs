@@ -5,6 +5,7 @@ use crate::demo::Split;
 use crate::env::{rollout, Env, EnvConfig, Failure, NoRolloutHooks, Rollout};
 use crate::policy::Policy;
 use crate::task::{Task, MAX_KEYFRAMES};
+use crate::world::WorldConfig;
 use std::collections::HashSet;
 use std::path::Path;
 use std::sync::Arc;
@@ -93,6 +94,8 @@ pub struct BatchOptions {
     pub resume: bool,
     pub max_keyframes: usize,
     pub image_size: u32,
+    /// RLBench's ignore_collisions exactly: the table skipped too.
+    pub ignore_collisions_skips_table: bool,
 }
 
 impl Default for BatchOptions {
@@ -105,6 +108,7 @@ impl Default for BatchOptions {
             resume: false,
             max_keyframes: MAX_KEYFRAMES,
             image_size: 128,
+            ignore_collisions_skips_table: false,
         }
     }
 }
@@ -165,7 +169,8 @@ pub fn run_batch(
                 || old.tasks != info.tasks
                 || old.episodes != info.episodes
                 || old.base_seed != info.base_seed
-                || old.variation != info.variation)
+                || old.variation != info.variation
+                || old.ignore_collisions_skips_table != info.ignore_collisions_skips_table)
         {
             return Err(format!(
                 "{}: --resume of a different run (policy, tasks, seeds or variations differ)",
@@ -188,6 +193,7 @@ pub fn run_batch(
         render: policy.needs_images(),
         image_size: options.image_size,
         max_steps: Some(options.max_keyframes),
+        world: WorldConfig { ignore_collisions_skips_table: options.ignore_collisions_skips_table, ..Default::default() },
     };
     let mut env: Option<Env> = None;
     for task in tasks {
