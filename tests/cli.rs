@@ -114,3 +114,50 @@ fn demos_skip_what_exists_and_clean_partial_files() {
     assert_ne!(code, 0);
     assert!(err.contains("--split must be train or test"), "{err}");
 }
+
+/// Every file under `dir`, relative to it, with its bytes.
+fn tree(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    fn walk(root: &std::path::Path, dir: &std::path::Path, out: &mut std::collections::BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.insert(p.strip_prefix(root).unwrap().display().to_string(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = Default::default();
+    walk(dir, dir, &mut out);
+    out
+}
+
+#[test]
+fn an_installed_kt_finds_its_scenes_without_the_source_tree() {
+    // A copy of the program in a folder of its own, run from elsewhere, with no KT_SCENES: it
+    // falls back to the scenes embedded at build time.
+    let dir = std::env::temp_dir().join(format!("kt-installed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let exe = dir.join("kt");
+    std::fs::copy(env!("CARGO_BIN_EXE_kt"), &exe).unwrap();
+    let out = Command::new(&exe)
+        .args(["run-demo", "--task", "push_buttons", "--seed", "1"])
+        .env_remove("KT_SCENES")
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    // The embedded copy is the source tree's scenes folder, file for file.
+    if std::env::var_os("KT_SCENES").is_none() {
+        let source = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        assert_eq!(tree(&harness::robot::scenes_dir()), tree(&source));
+    }
+    // A scenes folder beside the program takes precedence, and a broken one is reported.
+    std::fs::create_dir_all(dir.join("scenes/ur5")).unwrap();
+    std::fs::write(dir.join("scenes/ur5/ur5.urdf"), "<robot name=\"broken\">").unwrap();
+    let out = Command::new(&exe).args(["robot"]).env_remove("KT_SCENES").output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("ur5.urdf"), "{}", String::from_utf8_lossy(&out.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}
