@@ -145,6 +145,12 @@ impl RolloutHooks for Recorder<'_> {
         let i = self.step;
         self.step += 1;
         if let Some(w) = env.world() {
+            // An arm stopped at success right after a dense frame, with no gripper action, is
+            // still at that frame's instant: the keyframe's frame replaces it (frames are keyed
+            // by time in the file).
+            if self.frames.last().is_some_and(|f| f.observation.time == w.time()) {
+                self.frames.pop();
+            }
             let ignore = self.ignore_of(self.step);
             self.record(w, ignore);
         }
