@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what kt needs beyond a Rust toolchain: Mesa's software renderers, for machines
-# without a GPU. Safe to run again.
+# without a GPU, and the Python MCAP reader the tests compare against. Safe to run again.
 set -euo pipefail
 if command -v apt-get >/dev/null 2>&1; then
   SUDO=""
@@ -10,6 +10,10 @@ if command -v apt-get >/dev/null 2>&1; then
     mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1 fonts-dejavu-core
 else
   echo "setup.sh: no apt-get; install Mesa's Vulkan driver (lavapipe) with your package manager" >&2
+fi
+# The reference Python MCAP reader, which the test suite cross-checks demo files against.
+if command -v python3 >/dev/null 2>&1; then
+  python3 -m pip install --quiet --disable-pip-version-check mcap==1.6.0 2>&1 | grep -v "Running pip as the 'root' user" || true
 fi
 command -v cargo >/dev/null || { echo "setup.sh: install a Rust toolchain (https://rustup.rs) first" >&2; exit 1; }
 cargo build --release
