@@ -126,6 +126,10 @@ enum Command {
         /// and would be driven through the table top).
         #[arg(long)]
         ignore_collisions_skips_table: bool,
+        /// Episodes run at once (default: every core), each worker with its own environment,
+        /// renderer and policy; the results are the same for any number.
+        #[arg(long)]
+        jobs: Option<usize>,
         /// Base seed of the test episodes (test seeds are disjoint from training seeds).
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -225,7 +229,19 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::RunDemo { task, seed, variation } => run_demo(&task, seed, &variation),
-        Command::Eval { task, policy, episodes, variation, ignore_collisions_skips_table, seed, out, resume, shard, shards } => {
+        Command::Eval {
+            task,
+            policy,
+            episodes,
+            variation,
+            ignore_collisions_skips_table,
+            jobs,
+            seed,
+            out,
+            resume,
+            shard,
+            shards,
+        } => {
             // Without --out, results go to a folder named after the run, and a rerun of the
             // same command continues (or just re-summarizes) it.
             let (out, resume) = match out {
@@ -244,8 +260,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 variations,
                 resume,
                 ignore_collisions_skips_table,
+                jobs: jobs.unwrap_or_else(harness::eval::available_cores),
                 ..Default::default()
             };
+            if options.jobs == 0 {
+                bail!("--jobs must be at least 1");
+            }
             eval(&task, &policy, options, &out, shard, shards)
         }
         Command::Results { what: ResultsWhat::Merge { dirs, out } } => {
@@ -910,48 +930,58 @@ fn eval(
     options.shard = shard;
     let mut total = Vec::new();
     let start = Instant::now();
-    // One run per policy instance: the transporter has one checkpoint per task.
-    let groups: Vec<(Vec<Arc<dyn harness::task::Task>>, Box<dyn harness::policy::Policy>, serde_json::Value)> =
+    type Factory = Box<harness::eval::PolicyFactory<'static>>;
+    // One run per checkpoint: the transporter has one per task. Each worker loads its own copy.
+    let groups: Vec<(Vec<Arc<dyn harness::task::Task>>, Factory, String, serde_json::Value)> =
         if let Some(ckpt) = policy_spec.strip_prefix("transporter:") {
-            let root = std::path::Path::new(ckpt);
+            let root = std::path::PathBuf::from(ckpt);
             let mut g = Vec::new();
             for t in task_list {
                 let dir = if root.join(t.name()).join("config.json").exists() {
                     root.join(t.name())
                 } else {
-                    root.to_path_buf()
+                    root.clone()
                 };
+                // Loaded once here so a bad checkpoint is reported before any episode runs.
                 let tr = policy::Transporter::load(&dir, None)?;
                 let config = serde_json::to_value(&tr.config).unwrap_or_default();
-                g.push((
-                    vec![t],
-                    Box::new(policy::TransporterPolicy::new(tr, format!("transporter:{ckpt}")))
-                        as Box<dyn harness::policy::Policy>,
-                    config,
-                ));
+                let name = format!("transporter:{ckpt}");
+                let label = name.clone();
+                let factory: Factory = Box::new(move |_: &dyn harness::task::Task| {
+                    let tr = policy::Transporter::load(&dir, None).map_err(|e| e.to_string())?;
+                    Ok(Box::new(policy::TransporterPolicy::new(tr, label.clone())) as Box<dyn harness::policy::Policy>)
+                });
+                g.push((vec![t], factory, name, config));
             }
             g
         } else {
-            let p: Box<dyn harness::policy::Policy> = match policy_spec {
-                "scripted" => Box::new(ScriptedPolicy::default()),
-                "random" => Box::new(RandomPolicy::default()),
+            let factory: Factory = match policy_spec {
+                "scripted" => Box::new(|_: &dyn harness::task::Task| {
+                    Ok(Box::new(ScriptedPolicy::default()) as Box<dyn harness::policy::Policy>)
+                }),
+                "random" => Box::new(|_: &dyn harness::task::Task| {
+                    Ok(Box::new(RandomPolicy::default()) as Box<dyn harness::policy::Policy>)
+                }),
                 other if other.starts_with("replay:") => {
-                    let dir = std::path::Path::new(&other["replay:".len()..]);
+                    let dir = std::path::PathBuf::from(&other["replay:".len()..]);
                     if !dir.is_dir() {
                         bail!("replay:{}: not a folder of demo files", dir.display());
                     }
-                    Box::new(ReplayPolicy::new(dir))
+                    Box::new(move |_: &dyn harness::task::Task| {
+                        Ok(Box::new(ReplayPolicy::new(dir.clone())) as Box<dyn harness::policy::Policy>)
+                    })
                 }
                 other => bail!("unknown policy \"{other}\": use scripted, random, replay:DEMOS or transporter:CKPT"),
             };
-            vec![(task_list, p, serde_json::json!({}))]
+            let name = factory(task_list[0].as_ref()).map_err(anyhow::Error::msg)?.name();
+            vec![(task_list, factory, name, serde_json::json!({}))]
         };
     let multi = groups.len() > 1;
     let mut summaries = Vec::new();
-    for (ts, mut p, config) in groups {
+    for (ts, factory, name, config) in groups {
         let dir = if multi { out.join(ts[0].name()) } else { out.to_path_buf() };
         let info = RunInfo {
-            policy: p.name(),
+            policy: name,
             tasks: ts.iter().map(|t| t.name().to_string()).collect(),
             episodes,
             base_seed: seed,
@@ -972,7 +1002,7 @@ fn eval(
             .progress_chars("=> "),
         );
         let mut ran = 0usize;
-        let s = run_batch(&ts, p.as_mut(), &options, info, &dir, &mut |r| {
+        let s = run_batch(&ts, factory.as_ref(), &options, info, &dir, &mut |r| {
             ran += 1;
             bar.set_message(format!(
                 "{} {}: {}",
@@ -995,8 +1025,9 @@ fn eval(
     let ran: usize = total.iter().sum();
     let summarized: usize = summaries.iter().map(|(_, s)| s.tasks.iter().map(|t| t.episodes).sum::<usize>()).sum();
     println!(
-        "{ran} episodes run in {wall:.1} s ({:.1} episodes/min); {summarized} in the summary",
-        ran as f64 / wall.max(1e-9) * 60.0
+        "{ran} episodes run in {wall:.1} s ({:.1} episodes/min) on {} workers; {summarized} in the summary",
+        ran as f64 / wall.max(1e-9) * 60.0,
+        options.jobs
     );
     Ok(ExitCode::SUCCESS)
 }

@@ -1,6 +1,6 @@
 //! Evaluation: the oracle and random baselines, shards, crashes, and resuming.
 
-use harness::eval::{merge, run_batch, BatchOptions, RandomPolicy, RunInfo, ScriptedPolicy, Shard, Summary};
+use harness::eval::{merge, run_batch, BatchOptions, PolicyFactory, RandomPolicy, RunInfo, ScriptedPolicy, Shard, Summary};
 use harness::policy::Policy;
 use harness::task::{Task, TaskInstance};
 use std::path::PathBuf;
@@ -27,8 +27,16 @@ fn info(policy: &str, tasks: &[Arc<dyn Task>], episodes: u64) -> RunInfo {
     }
 }
 
+fn scripted(_: &dyn Task) -> Result<Box<dyn Policy>, String> {
+    Ok(Box::new(ScriptedPolicy::default()))
+}
+
+fn random(_: &dyn Task) -> Result<Box<dyn Policy>, String> {
+    Ok(Box::new(RandomPolicy::default()))
+}
+
 fn run(
-    policy: &mut dyn Policy,
+    policy: &PolicyFactory,
     tasks: &[Arc<dyn Task>],
     episodes: u64,
     shard: Option<Shard>,
@@ -36,7 +44,7 @@ fn run(
     out: &std::path::Path,
 ) -> Summary {
     let options = BatchOptions { episodes, shard, resume, ..Default::default() };
-    let info = info(&policy.name(), tasks, episodes);
+    let info = info(&policy(tasks[0].as_ref()).unwrap().name(), tasks, episodes);
     run_batch(tasks, policy, &options, info, out, &mut |_| {}).unwrap()
 }
 
@@ -44,7 +52,7 @@ fn run(
 fn the_scripted_oracle_scores_at_least_95_percent_on_every_task() {
     let tasks = tasks::all();
     let out = scratch("oracle");
-    let s = run(&mut ScriptedPolicy::default(), &tasks, 20, None, false, &out);
+    let s = run(&scripted, &tasks, 20, None, false, &out);
     for t in &s.tasks {
         assert_eq!(t.episodes, 20);
         assert!(t.success_rate >= 0.95, "{}: {:.0}% ({:?})", t.task, 100.0 * t.success_rate, t.failures);
@@ -64,7 +72,7 @@ fn the_scripted_oracle_scores_at_least_95_percent_on_every_task() {
 #[test]
 fn a_random_policy_scores_at_most_5_percent_except_by_knocking_a_drawer_open() {
     let tasks = tasks::all();
-    let s = run(&mut RandomPolicy::default(), &tasks, 20, None, false, &scratch("random"));
+    let s = run(&random, &tasks, 20, None, false, &scratch("random"));
     let total: usize = s.tasks.iter().filter(|t| t.task != "open_drawer").map(|t| t.successes).sum();
     for t in &s.tasks {
         let limit = if t.task == "open_drawer" { 0.2 } else { 0.05 };
@@ -76,10 +84,10 @@ fn a_random_policy_scores_at_most_5_percent_except_by_knocking_a_drawer_open() {
 #[test]
 fn two_shards_merged_equal_the_unsharded_run() {
     let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap(), tasks::by_name("close_jar").unwrap()];
-    let whole = run(&mut ScriptedPolicy::default(), &tasks, 6, None, false, &scratch("whole"));
+    let whole = run(&scripted, &tasks, 6, None, false, &scratch("whole"));
     let (a, b) = (scratch("shard0"), scratch("shard1"));
-    let s0 = run(&mut ScriptedPolicy::default(), &tasks, 6, Some(Shard { index: 0, count: 2 }), false, &a);
-    run(&mut ScriptedPolicy::default(), &tasks, 6, Some(Shard { index: 1, count: 2 }), false, &b);
+    let s0 = run(&scripted, &tasks, 6, Some(Shard { index: 0, count: 2 }), false, &a);
+    run(&scripted, &tasks, 6, Some(Shard { index: 1, count: 2 }), false, &b);
     assert_eq!(s0.tasks[0].episodes, 3);
     let merged = merge(&[&a, &b], &scratch("merged")).unwrap();
     assert_eq!(merged, whole);
@@ -115,9 +123,11 @@ impl Policy for Crashing {
 fn a_panicking_episode_is_recorded_and_the_run_goes_on() {
     let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
     let crash_seed = harness::demo::Split::Test.episode_seed(0, 2);
-    let mut p = Crashing { inner: ScriptedPolicy::default(), crash_seed, seed: 0 };
+    let crashing = move |_: &dyn Task| -> Result<Box<dyn Policy>, String> {
+        Ok(Box::new(Crashing { inner: ScriptedPolicy::default(), crash_seed, seed: 0 }))
+    };
     let out = scratch("crash");
-    let s = run(&mut p, &tasks, 5, None, false, &out);
+    let s = run(&crashing, &tasks, 5, None, false, &out);
     assert_eq!(s.tasks[0].episodes, 5);
     assert_eq!(s.tasks[0].successes, 4);
     assert_eq!(s.tasks[0].failures.get("crash"), Some(&1));
@@ -130,10 +140,10 @@ fn a_panicking_episode_is_recorded_and_the_run_goes_on() {
 fn a_run_killed_midway_and_resumed_gives_the_same_summary() {
     let tasks: Vec<Arc<dyn Task>> =
         vec![tasks::by_name("push_buttons").unwrap(), tasks::by_name("reach_and_drag").unwrap()];
-    let full = run(&mut ScriptedPolicy::default(), &tasks, 5, None, false, &scratch("full"));
+    let full = run(&scripted, &tasks, 5, None, false, &scratch("full"));
     // Stop after 4 episodes, with half of the fifth line written.
     let out = scratch("killed");
-    run(&mut ScriptedPolicy::default(), &tasks, 5, None, false, &out);
+    run(&scripted, &tasks, 5, None, false, &out);
     let text = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let cut = format!("{}\n{}", lines[..4].join("\n"), &lines[4][..lines[4].len() / 2]);
@@ -144,7 +154,7 @@ fn a_run_killed_midway_and_resumed_gives_the_same_summary() {
     // Without --resume the folder is refused rather than overwritten.
     let refused = run_batch(
         &tasks,
-        &mut ScriptedPolicy::default(),
+        &scripted,
         &BatchOptions { episodes: 5, ..Default::default() },
         info("scripted", &tasks, 5),
         &out,
@@ -154,7 +164,7 @@ fn a_run_killed_midway_and_resumed_gives_the_same_summary() {
     let mut ran = 0;
     let resumed = run_batch(
         &tasks,
-        &mut ScriptedPolicy::default(),
+        &scripted,
         &BatchOptions { episodes: 5, resume: true, ..Default::default() },
         info("scripted", &tasks, 5),
         &out,
@@ -173,4 +183,29 @@ fn shards_come_from_slurm_or_kubernetes() {
     assert!(Shard::parse("4/4").is_err() && Shard::parse("x").is_err());
     let s = Shard { index: 1, count: 3 };
     assert_eq!((0..9).filter(|&i| s.includes(i)).collect::<Vec<_>>(), vec![1, 4, 7]);
+}
+
+#[test]
+fn any_number_of_workers_gives_the_same_records_and_summary() {
+    let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("close_jar").unwrap(), tasks::by_name("push_buttons").unwrap()];
+    let mut files = Vec::new();
+    let mut summaries = Vec::new();
+    for jobs in [1, 3] {
+        let out = scratch(&format!("jobs{jobs}"));
+        let options = BatchOptions { episodes: 5, jobs, ..Default::default() };
+        let mut order = Vec::new();
+        let s = run_batch(&tasks, &random, &options, info("random", &tasks, 5), &out, &mut |r| {
+            order.push((r.task.clone(), r.index))
+        })
+        .unwrap();
+        // Reported, and written, in episode order.
+        let mut sorted = order.clone();
+        sorted.sort_by_key(|(t, i)| (t != "close_jar", *i));
+        assert_eq!(order, sorted, "{jobs} workers");
+        files.push(std::fs::read_to_string(out.join("episodes.jsonl")).unwrap());
+        summaries.push(s);
+    }
+    assert_eq!(files[0].lines().count(), 10);
+    assert_eq!(files[0], files[1]);
+    assert_eq!(summaries[0], summaries[1]);
 }

@@ -96,6 +96,13 @@ pub struct BatchOptions {
     pub image_size: u32,
     /// RLBench's ignore_collisions exactly: the table skipped too.
     pub ignore_collisions_skips_table: bool,
+    /// Episodes run at once, each worker with its own environment, renderer and policy.
+    pub jobs: usize,
+}
+
+/// The cores this process may use.
+pub fn available_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 impl Default for BatchOptions {
@@ -109,6 +116,7 @@ impl Default for BatchOptions {
             max_keyframes: MAX_KEYFRAMES,
             image_size: 128,
             ignore_collisions_skips_table: false,
+            jobs: available_cores(),
         }
     }
 }
@@ -137,12 +145,50 @@ pub fn run_episode(env: &mut Env, index: u64, seed: u64, variation: usize, polic
     record_of(index, &rollout(env, policy, seed, variation, &mut NoRolloutHooks))
 }
 
-/// Runs (or resumes) every episode of `tasks` that belongs to the shard, appending each
-/// record to `out/episodes.jsonl` as it finishes, then writes the summaries. An episode that
-/// panics is recorded as a crash and the batch goes on.
+/// Makes a policy for a task: one per worker, so workers never share one.
+pub type PolicyFactory<'a> = dyn Fn(&dyn Task) -> Result<Box<dyn Policy>, String> + Sync + 'a;
+
+/// One pending episode of a batch.
+#[derive(Debug, Clone, Copy)]
+struct Job {
+    task: usize,
+    index: u64,
+    seed: u64,
+    variation: usize,
+}
+
+/// The record of an episode that panicked.
+fn crash_record(task: &dyn Task, job: &Job, panic: Box<dyn std::any::Any + Send>) -> EpisodeRecord {
+    let msg = panic
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "panic".into());
+    EpisodeRecord {
+        task: task.name().to_string(),
+        index: job.index,
+        seed: job.seed,
+        variation: job.variation,
+        description: String::new(),
+        placement: None,
+        success: false,
+        keyframes: 0,
+        actions: Vec::new(),
+        conditions: Vec::new(),
+        failure: Some(Failure::Crash),
+        detail: msg,
+    }
+}
+
+/// Runs (or resumes) every episode of `tasks` that belongs to the shard on `options.jobs`
+/// workers, each with its own [`Env`] (and renderer) and its own policy from `make_policy`,
+/// then writes the summaries. Records are appended to `out/episodes.jsonl` in episode order
+/// as soon as every earlier episode has finished too, so the file, like the summary, is the
+/// same whatever the number of workers. An episode that panics is recorded as a crash and the
+/// batch goes on.
 pub fn run_batch(
     tasks: &[Arc<dyn Task>],
-    policy: &mut dyn Policy,
+    make_policy: &PolicyFactory,
     options: &BatchOptions,
     info: RunInfo,
     out: &Path,
@@ -189,53 +235,100 @@ pub fn run_batch(
     write_atomic(&episodes_path, clean.as_bytes()).map_err(|e| format!("{}: {e}", episodes_path.display()))?;
     let done: HashSet<(String, u64)> = existing.iter().map(|r| (r.task.clone(), r.index)).collect();
     let mut records = existing;
-    let config = EnvConfig {
-        render: policy.needs_images(),
-        image_size: options.image_size,
-        max_steps: Some(options.max_keyframes),
-        world: WorldConfig { ignore_collisions_skips_table: options.ignore_collisions_skips_table, ..Default::default() },
-    };
-    let mut env: Option<Env> = None;
-    for task in tasks {
-        match env.as_mut() {
-            Some(e) => e.set_task(task.clone()),
-            None => env = Some(Env::new(task.clone(), config.clone())),
-        }
-        let env = env.as_mut().expect("just set");
+    let mut jobs = Vec::new();
+    for (t, task) in tasks.iter().enumerate() {
         for i in 0..options.episodes {
             if options.shard.is_some_and(|s| !s.includes(i)) || done.contains(&(task.name().to_string(), i)) {
                 continue;
             }
             let seed = Split::Test.episode_seed(options.base_seed, i);
-            let variation = options.variations.of_episode(task.as_ref(), i);
-            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                run_episode(env, i, seed, variation, policy)
-            }));
-            let record = result.unwrap_or_else(|panic| {
-                let msg = panic
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_else(|| "panic".into());
-                EpisodeRecord {
-                    task: task.name().to_string(),
-                    index: i,
-                    seed,
-                    variation,
-                    description: String::new(),
-                    placement: None,
-                    success: false,
-                    keyframes: 0,
-                    actions: Vec::new(),
-                    conditions: Vec::new(),
-                    failure: Some(Failure::Crash),
-                    detail: msg,
+            jobs.push(Job { task: t, index: i, seed, variation: options.variations.of_episode(task.as_ref(), i) });
+        }
+    }
+    let config = EnvConfig {
+        render: false,
+        image_size: options.image_size,
+        max_steps: Some(options.max_keyframes),
+        world: WorldConfig { ignore_collisions_skips_table: options.ignore_collisions_skips_table, ..Default::default() },
+    };
+    let workers = options.jobs.max(1).min(jobs.len().max(1));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let (send, receive) = std::sync::mpsc::channel::<(usize, Result<EpisodeRecord, String>)>();
+    let mut write_error = None;
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            let send = send.clone();
+            let (jobs, next, config) = (&jobs, &next, &config);
+            scope.spawn(move || {
+                let mut env: Option<Env> = None;
+                let mut policy: Option<(usize, Box<dyn Policy>)> = None;
+                loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(job) = jobs.get(k) else { break };
+                    let task = &tasks[job.task];
+                    if policy.as_ref().is_none_or(|(t, _)| *t != job.task) {
+                        match make_policy(task.as_ref()) {
+                            Ok(p) => policy = Some((job.task, p)),
+                            Err(e) => {
+                                let _ = send.send((k, Err(format!("{}: {e}", task.name()))));
+                                break;
+                            }
+                        }
+                    }
+                    let p = &mut policy.as_mut().expect("just made").1;
+                    let env = match env.as_mut() {
+                        Some(e) => {
+                            if e.task().name() != task.name() {
+                                e.set_task(task.clone());
+                            }
+                            e
+                        }
+                        None => env.insert(Env::new(
+                            task.clone(),
+                            EnvConfig { render: p.needs_images(), ..config.clone() },
+                        )),
+                    };
+                    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        run_episode(env, job.index, job.seed, job.variation, p.as_mut())
+                    }));
+                    let record = result.unwrap_or_else(|panic| crash_record(task.as_ref(), job, panic));
+                    if send.send((k, Ok(record))).is_err() {
+                        break;
+                    }
                 }
             });
-            append_record(&episodes_path, &record).map_err(|e| format!("{}: {e}", episodes_path.display()))?;
-            progress(&record);
-            records.push(record);
         }
+        drop(send);
+        // Records in job order: an early finisher waits in `pending` for the ones before it.
+        let mut pending = std::collections::BTreeMap::new();
+        let mut written = 0usize;
+        for (k, record) in receive {
+            match record {
+                Ok(r) => {
+                    pending.insert(k, r);
+                }
+                Err(e) => {
+                    write_error.get_or_insert(e);
+                    next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
+                }
+            }
+            while let Some(r) = pending.remove(&written) {
+                written += 1;
+                if write_error.is_some() {
+                    continue;
+                }
+                if let Err(e) = append_record(&episodes_path, &r) {
+                    write_error = Some(format!("{}: {e}", episodes_path.display()));
+                    next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
+                    continue;
+                }
+                progress(&r);
+                records.push(r);
+            }
+        }
+    });
+    if let Some(e) = write_error {
+        return Err(e);
     }
     let summary = Summary::new(info, &records);
     summary.write(out).map_err(|e| format!("{}: {e}", out.display()))?;
