@@ -209,3 +209,24 @@ fn any_number_of_workers_gives_the_same_records_and_summary() {
     assert_eq!(files[0], files[1]);
     assert_eq!(summaries[0], summaries[1]);
 }
+
+#[test]
+fn a_damaged_record_line_is_an_error_naming_file_and_line() {
+    let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
+    let out = scratch("damaged");
+    run(&scripted, &tasks, 3, None, false, &out);
+    let path = out.join("episodes.jsonl");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let resume = BatchOptions { episodes: 3, resume: true, ..Default::default() };
+    for (what, damaged, line) in [
+        ("garbled middle line", format!("{}\n{{\"task\": 3\n{}\n", lines[0], lines[2]), 2),
+        ("repeated episode", format!("{}\n{}\n{}\n{}\n", lines[0], lines[1], lines[2], lines[1]), 4),
+    ] {
+        std::fs::write(&path, &damaged).unwrap();
+        let e = run_batch(&tasks, &scripted, &resume, info("scripted", &tasks, 3), &out, &mut |_| {}).unwrap_err();
+        assert!(e.contains(&format!("episodes.jsonl:{line}:")), "{what}: {e}");
+        // Nothing was lost: the file is as it was.
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), damaged, "{what}");
+    }
+}

@@ -214,14 +214,42 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     std::fs::rename(tmp, path)
 }
 
-/// The complete lines of `episodes.jsonl` (a line cut off by an interrupted run is dropped).
-pub fn read_records(path: &Path) -> std::io::Result<Vec<EpisodeRecord>> {
-    let text = match std::fs::read_to_string(path) {
+/// The records of an `episodes.jsonl`. A last line without its newline is what an
+/// interrupted run leaves (the write was torn) and is dropped; any other line that does not
+/// parse, or that repeats an episode, is an error naming the file and the line.
+pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>, String> {
+    let text = match std::fs::read(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(e),
+        Err(e) => return Err(format!("{}: {e}", path.display())),
     };
-    Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+    let text = String::from_utf8_lossy(&text);
+    let torn = !text.is_empty() && !text.ends_with('\n');
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    for (i, line) in lines.iter().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<EpisodeRecord>(line) {
+            Ok(r) => {
+                if !seen.insert((r.task.clone(), r.index)) {
+                    return Err(format!(
+                        "{}:{}: episode {} of {} appears a second time",
+                        path.display(),
+                        i + 1,
+                        r.index,
+                        r.task
+                    ));
+                }
+                out.push(r)
+            }
+            Err(_) if torn && i + 1 == lines.len() => {}
+            Err(e) => return Err(format!("{}:{}: not an episode record: {e}", path.display(), i + 1)),
+        }
+    }
+    Ok(out)
 }
 
 /// Appends one record as a line and flushes it to disk.
@@ -262,7 +290,7 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<Summary, String> {
         } else {
             run = Some(info);
         }
-        for r in read_records(&d.join("episodes.jsonl")).map_err(|e| format!("{}: {e}", d.display()))? {
+        for r in read_records(&d.join("episodes.jsonl"))? {
             records.insert((r.task.clone(), r.index), r);
         }
     }

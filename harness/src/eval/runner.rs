@@ -197,7 +197,7 @@ pub fn run_batch(
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let episodes_path = out.join("episodes.jsonl");
     let run_path = out.join("run.json");
-    let existing = read_records(&episodes_path).map_err(|e| format!("{}: {e}", episodes_path.display()))?;
+    let existing = read_records(&episodes_path)?;
     if run_path.exists() {
         let old: RunInfo = std::fs::read_to_string(&run_path)
             .ok()
