@@ -22,7 +22,7 @@ use crate::sampling::{Boundary, Footprint, Spawner, FULL_TURN};
 use harness::conditions::{Check, Condition, Region};
 use harness::execute::Keyframe;
 use harness::geometry::Geometry;
-use harness::math::{DPose3, DQuat, DVec3};
+use harness::math::{DPose3, DVec3};
 use harness::props::PropModel;
 use harness::scene::SceneBuilder;
 use harness::task::{DemoStep, Scene, Task, TaskError};

@@ -22,11 +22,17 @@ use rand_chacha::ChaCha8Rng;
 
 pub struct OpenDrawer;
 
-/// The drawers by variation: name, joint, and the height of its handle (prop file).
-const DRAWERS: [(&str, &str, f64); 3] = [
-    ("bottom", "drawer_bottom_joint", 0.159),
-    ("middle", "drawer_middle_joint", 0.279),
-    ("top", "drawer_top_joint", 0.399),
+/// The drawers by variation: name, joint, the height of its handle (prop file), and the
+/// scripted grip: the approach's turn about z from T's -y (degrees) and the pull's length.
+///
+/// The middle drawer's near side, slid out, meets the UR5's upper arm when the handle is
+/// approached square on from a chest standing close to the robot (about 1 scene in 7); an
+/// approach turned 30 deg puts the elbow elsewhere, and the shorter pull (still 5 cm past the
+/// 0.15 m threshold) stays clear of the wrist singularity that turn brings nearer.
+const DRAWERS: [(&str, &str, f64, f64, f64); 3] = [
+    ("bottom", "drawer_bottom_joint", 0.159, 0.0, 0.237),
+    ("middle", "drawer_middle_joint", 0.279, -30.0, 0.20),
+    ("top", "drawer_top_joint", 0.399, 0.0, 0.237),
 ];
 /// How far the handles stand out in front of the chest's centre (prop file).
 const HANDLE_Y: f64 = 0.215;
@@ -53,12 +59,14 @@ impl Task for OpenDrawer {
     }
 
     fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, _rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
-        let (option, joint_name, handle_z) = DRAWERS[variation];
+        let (option, joint_name, handle_z, turn, pull) = DRAWERS[variation];
         let chest = PropModel::builtin("chest_of_drawers.urdf")?;
         let prop = world.add_prop("chest", &chest, *t, true, &[], &[]);
         let joint = prop.joint(joint_name).expect("the chest has three drawers").clone();
-        // Approach along -y of T, pads above and below the horizontal bar.
-        let rot = gripper_rotation(-DVec3::Y, DVec3::Z);
+        // Approach along -y of T (turned by `turn` about z), pads above and below the
+        // horizontal bar.
+        let turn = turn.to_radians();
+        let rot = gripper_rotation(DVec3::new(-turn.sin(), -turn.cos(), 0.0), DVec3::Z);
         let at = |y: f64| grip(t, [0.0, y, handle_z], rot);
         let grasp_y = HANDLE_Y + 0.005;
         Ok(Scene {
@@ -74,7 +82,7 @@ impl Task for OpenDrawer {
             demo: vec![
                 DemoStep::new("in front of the handle", Keyframe::planned(at(grasp_y + 0.087), 1.0, false)),
                 DemoStep::new("on the handle", Keyframe::linear(at(grasp_y), 0.0, true)),
-                DemoStep::new("pull out", Keyframe::linear(at(grasp_y + 0.237), 0.0, true)),
+                DemoStep::new("pull out", Keyframe::linear(at(grasp_y + pull), 0.0, true)),
             ],
         })
     }

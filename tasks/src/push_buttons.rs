@@ -69,8 +69,10 @@ impl Task for PushButtons {
         "push the named buttons down, in order"
     }
 
+    /// The spawn plane (0.516 x 0.678 m): the buttons are spawned wholly inside it, so it is the
+    /// task model's extent that RLBench fits into the workspace.
     fn footprint(&self) -> ([f64; 2], [f64; 2]) {
-        ([-0.31, -0.39], [0.31, 0.39])
+        ([-0.258, -0.339], [0.258, 0.339])
     }
 
     fn variation_count(&self) -> usize {

@@ -158,6 +158,7 @@ impl Spawner {
     }
 
     /// Everything placed so far, in order.
+    #[cfg(test)]
     pub fn placed(&self) -> &[Placed] {
         &self.placed
     }
@@ -247,8 +248,9 @@ fn rect_rect(ca: [f64; 2], ya: f64, ha: [f64; 2], cb: [f64; 2], yb: f64, hb: [f6
     aa.iter().chain(ab.iter()).all(|&n| dot(d, n).abs() <= radius(aa, ha, n) + radius(ab, hb, n))
 }
 
-/// The rotated rectangle's corners in the task frame (for tests and callers that need them).
-pub fn corners(p: &Placed) -> Vec<[f64; 2]> {
+/// The rotated rectangle's corners in the task frame (a disc's bounding square's).
+#[cfg(test)]
+fn corners(p: &Placed) -> Vec<[f64; 2]> {
     let h = match p.footprint {
         Footprint::Rect(h) => h,
         Footprint::Disc(r) => [r, r],
@@ -328,16 +330,19 @@ mod tests {
         // 0.18 x 0.02 stick in a 0.20 x 0.06 boundary: it fits only within ~13 deg of 0 or pi.
         let b = Boundary::new([-0.1, -0.03], [0.1, 0.03]);
         let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let mut widest: f64 = 0.0;
         for _ in 0..500 {
             let mut s = Spawner::new(&[b]);
             let p = s.sample(&mut rng, STICK, FULL_TURN, 0.01).expect("fits at some yaws");
-            // e_y = 0.09 |sin| + 0.01 |cos| < 0.03 needs |sin| < 0.222.
+            // e_y = 0.09 |sin| + 0.01 |cos| < 0.03 needs |sin| < 0.2251.
             let off_axis = p.yaw.sin().abs();
-            assert!(off_axis < 0.223, "yaw {} should not fit", p.yaw);
+            assert!(off_axis < 0.2252, "yaw {} should not fit", p.yaw);
+            widest = widest.max(off_axis);
             for c in corners(&p) {
                 assert!(strictly_inside(&b, c));
             }
         }
+        assert!(widest > 0.2, "yaws that fit were not all used (widest |sin| {widest})");
     }
 
     #[test]

@@ -4,9 +4,9 @@
 //! squares; the robot lowers its half-closed gripper behind the cube and slides it along the
 //! table onto the variation's square: 0 green, 1 blue, 2 pink, 3 yellow (RLBench's order; the
 //! other three squares stay as distractors). Green and pink lie straight ahead of the cube
-//! (one push); blue and yellow lie diagonally away, so their demos go around: a push along x,
-//! a retreat over to the cube's new back side, and a push along y (five keyframes, as RLBench's
-//! five-waypoint paths for variations 1 and 3).
+//! (one push); blue and yellow lie diagonally away, so their demos go around, as RLBench's
+//! five-waypoint paths for variations 1 and 3 do: a push along x, a lift, a move over to the
+//! cube's new back side, down, and a push along y (six keyframes).
 //!
 //! **Randomized.** The task pose only (yaw +-180 deg); the cube and the squares are fixed in the
 //! task frame.
@@ -143,8 +143,12 @@ impl Task for SlideBlockToColorTarget {
             if k == 0 {
                 demo.push(DemoStep::new("behind the block, pads half open", Keyframe::planned(at(start, z, yaw), 0.5, false)));
             } else {
-                // Up and over to the cube's new back side, clear of it (the planner keeps the
-                // fingers off the cube), then down behind it.
+                // Straight up off the cube, over to its new back side (the planner keeps the
+                // fingers clear of it), and down behind it. Planning the move over straight
+                // from the pads' contact lands on other IK branches, whose next straight line
+                // is often not followable.
+                let prev = &legs[k - 1];
+                demo.push(DemoStep::new("lift off the block", Keyframe::linear(at(prev.end(), OVER_Z, prev.yaw()), 0.5, true)));
                 demo.push(DemoStep::new(
                     "over to the block's other side",
                     Keyframe::planned(at(start, OVER_Z, yaw), 0.5, false),

@@ -13,6 +13,9 @@
 //!
 //! **Success.** At least as many target blocks as the variation stacks overlap a 1 x 1 cm
 //! column standing 20 cm tall on the pad's centre, and the gripper holds nothing.
+//!
+//! The scripted demo grasps a block near the pad with its closing axis square to the pad's
+//! direction, so the open pads stay off the stack.
 
 use crate::colors;
 use crate::frames::{grip, top_down};
@@ -41,6 +44,26 @@ const BOUNDARIES: [Boundary; 4] = [
 ];
 const NUMBERS: [&str; 5] = ["zero", "one", "two", "three", "four"];
 
+/// Blocks whose centre is this close to the pad's are grasped with the pads clear of it.
+const NEAR_PAD: f64 = 0.16;
+
+/// The closing-axis yaw (in T) for grasping a block at `xy` turned by `yaw`. Quarter turns of a
+/// cube look the same, so any of four will do: the one nearest zero, or, for a block near the
+/// pad, the one whose closing axis is most nearly square to the direction of the pad, so the
+/// open pads do not come down on the stack (or take a stacked block along).
+fn grasp_yaw(xy: [f64; 2], yaw: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let base = yaw - (yaw / FRAC_PI_2).round() * FRAC_PI_2;
+    if xy[0].hypot(xy[1]) >= NEAR_PAD {
+        return base;
+    }
+    let to_pad = (-xy[1]).atan2(-xy[0]);
+    let across = |c: f64| (c - to_pad).cos().abs();
+    let best = if across(base + FRAC_PI_2) < across(base) { base + FRAC_PI_2 } else { base };
+    // The closing axis has no sign: of the two yaws giving it, the one nearest zero.
+    best - (best / PI).round() * PI
+}
+
 impl Task for StackBlocks {
     fn name(&self) -> &'static str {
         "stack_blocks"
@@ -50,8 +73,11 @@ impl Task for StackBlocks {
         "stack two to four blocks of the named colour on the pad"
     }
 
+    /// The spawn planes' extent, 1 cm short of it in x on each side: the planes are exactly
+    /// 0.60 m deep, as deep as the estimated workspace (rlbench18.md 1.1), so RLBench's strict
+    /// fit could never place them; the blocks may lie up to 1 cm outside that estimate.
     fn footprint(&self) -> ([f64; 2], [f64; 2]) {
-        ([-0.33, -0.43], [0.33, 0.43])
+        ([-0.29, -0.405], [0.29, 0.405])
     }
 
     fn variation_count(&self) -> usize {
@@ -104,10 +130,7 @@ impl Task for StackBlocks {
         );
         let mut demo = Vec::new();
         for (k, (xy, yaw)) in target_places.iter().take(stack).enumerate() {
-            // Quarter turns of a cube look the same: grasp at the yaw nearest zero.
-            let q = std::f64::consts::FRAC_PI_2;
-            let grasp_yaw = yaw - (yaw / q).round() * q;
-            let rot = top_down(grasp_yaw);
+            let rot = top_down(grasp_yaw(*xy, *yaw));
             let at = |z: f64| grip(t, [xy[0], xy[1], z], rot);
             // RLBench's drop zone rises 6 cm per block already stacked.
             let over_pad = 0.025 + 0.08 + 0.06 * k as f64 + 0.05;
@@ -148,5 +171,31 @@ impl Task for StackBlocks {
             ],
             demo,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    /// Whether `a` and `b` differ by a whole number of quarter turns.
+    fn quarter_turns_apart(a: f64, b: f64) -> bool {
+        let r = (a - b) / FRAC_PI_2;
+        (r - r.round()).abs() < 1e-9
+    }
+
+    #[test]
+    fn grasp_yaw_follows_the_block_and_keeps_the_pads_off_the_pad() {
+        for &(xy, yaw) in &[([0.1, 0.0], 0.1), ([0.0, -0.09], -0.7), ([0.08, 0.08], 2.9), ([-0.12, 0.03], -3.0)] {
+            let g = grasp_yaw(xy, yaw);
+            assert!(quarter_turns_apart(g, yaw), "{g} is not a quarter turn of {yaw}");
+            assert!(g.abs() <= FRAC_PI_2 + 1e-9, "{g} not the nearest zero of its axis");
+            let to_pad = (-xy[1]).atan2(-xy[0]);
+            assert!((g - to_pad).cos().abs() <= (PI / 4.0).cos() + 1e-9, "closing axis {g} points at the pad ({to_pad})");
+        }
+        // Away from the pad: the quarter turn nearest zero.
+        assert!((grasp_yaw([0.25, 0.2], 1.4) - (1.4 - FRAC_PI_2)).abs() < 1e-12);
+        assert!((grasp_yaw([0.25, 0.2], 0.3) - 0.3).abs() < 1e-12);
     }
 }
