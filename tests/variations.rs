@@ -6,7 +6,8 @@ use harness::eval::ScriptedPolicy;
 
 const SEEDS: u64 = 20;
 
-fn every_variation_succeeds(task: &str, variations: usize) {
+/// `distinct_goals`: how many different lists of language goals RLBench's variations give.
+fn every_variation_succeeds(task: &str, variations: usize, distinct_goals: usize) {
     let t = tasks::by_name(task).unwrap();
     assert_eq!(t.variation_count(), variations, "{task}: RLBench defines {variations} variations");
     let mut env = Env::new(t.clone(), EnvConfig { render: false, ..Default::default() });
@@ -34,43 +35,44 @@ fn every_variation_succeeds(task: &str, variations: usize) {
         }
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
-    // Each variation asks for something else.
-    assert_eq!(goals.len(), variations, "{task}: variations share language goals");
+    assert_eq!(goals.len(), distinct_goals, "{task}: distinct language goals");
 }
 
 #[test]
 fn every_variation_of_open_drawer() {
-    every_variation_succeeds("open_drawer", 3);
+    every_variation_succeeds("open_drawer", 3, 3);
 }
 
 #[test]
 fn every_variation_of_slide_block_to_color_target() {
-    every_variation_succeeds("slide_block_to_color_target", 4);
+    every_variation_succeeds("slide_block_to_color_target", 4, 4);
 }
 
 #[test]
 fn every_variation_of_close_jar() {
-    every_variation_succeeds("close_jar", 20);
+    every_variation_succeeds("close_jar", 20, 20);
 }
 
 #[test]
 fn every_variation_of_reach_and_drag() {
-    every_variation_succeeds("reach_and_drag", 20);
+    every_variation_succeeds("reach_and_drag", 20, 20);
 }
 
 #[test]
 fn every_variation_of_stack_blocks() {
-    every_variation_succeeds("stack_blocks", 60);
+    every_variation_succeeds("stack_blocks", 60, 60);
 }
 
 #[test]
 fn every_variation_of_place_wine_at_rack_location() {
-    every_variation_succeeds("place_wine_at_rack_location", 3);
+    every_variation_succeeds("place_wine_at_rack_location", 3, 3);
 }
 
 #[test]
 fn every_variation_of_push_buttons() {
-    every_variation_succeeds("push_buttons", 50);
+    // RLBench's first 17 colour triples all start maroon, green: the one- and two-button
+    // variations repeat their goals, the three-button ones name 17 different third buttons.
+    every_variation_succeeds("push_buttons", 50, 19);
 }
 
 #[test]

@@ -1,8 +1,9 @@
 //! The success-condition vocabulary of RLBench (rlbench18.md 1.8), on simulator state.
 //!
-//! A task's success is a list of named checks that must all hold at the same time. Checks are
-//! evaluated after every physics step while the arm moves; latched sequences remember what was
-//! true at an earlier step, so a momentary press counts.
+//! A task's success is a list of named checks that must all hold at the same time. The episode
+//! loop ([`crate::env`]) evaluates them after every physics step of the arm's path and once after
+//! each gripper action; latched sequences remember what was true at an earlier check, so a
+//! momentary press counts.
 
 use crate::math::{to_pose, DPose3, DVec3};
 use crate::props::PropJoint;

@@ -14,8 +14,8 @@
 //! without the ones to press.
 //!
 //! **Success.** A latched sequence: each button to press has had its cap pressed more than 1 mm
-//! below its start at some physics step, in the named order (a momentary press counts; a press
-//! out of order is not counted).
+//! below its start at some success check (after each physics step of the arm's path), in the
+//! named order (a momentary press counts; a press out of order is not counted).
 //!
 //! The scripted press goes 8 mm down, inside the cap's 10 mm travel; RLBench's waypoint goes
 //! 13 mm, which with this kinematic arm would push against the joint's end stop. RLBench turns
