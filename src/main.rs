@@ -523,17 +523,18 @@ impl harness::env::RolloutHooks for StepPrinter {
 }
 
 fn run_demo(name: &str, seed: u64, variation: &str) -> Result<ExitCode> {
-    use harness::env::{rollout, Env, EnvConfig};
+    use harness::env::{Env, EnvConfig};
     let task = tasks::by_name(name)?;
     let variations: Vec<usize> = match harness::eval::Variations::parse(variation).map_err(anyhow::Error::msg)? {
         harness::eval::Variations::One(v) => vec![v],
         harness::eval::Variations::All => (0..task.variation_count()).collect(),
     };
-    let mut env = Env::new(task, EnvConfig { render: false, ..Default::default() });
+    // The whole script, as a demo is recorded (RLBench's demo generation).
+    let mut env = Env::new(task, EnvConfig { render: false, stop_at_success: false, ..Default::default() });
     let mut all_ok = true;
     for v in variations {
         let t = Instant::now();
-        let run = rollout(&mut env, &mut harness::eval::ScriptedPolicy::default(), seed, v, &mut StepPrinter { names: Vec::new() });
+        let run = harness::demo::play_script(&mut env, seed, v, &mut StepPrinter { names: Vec::new() });
         let info = &run.info;
         if info.failure == Some(harness::env::Failure::InfeasibleScene) {
             bail!("{}", info.detail);

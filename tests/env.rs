@@ -281,6 +281,9 @@ fn reset_twice_with_one_seed_gives_identical_observations() {
     assert!(!ia.descriptions.is_empty());
 }
 
+/// Evaluation stops at success; a demo plays its whole script, as RLBench records demos; both
+/// agree on the verdict, and the demo's actions begin with the evaluation's. `kt run-demo`
+/// plays the script as the recorder does.
 #[test]
 fn evaluation_demo_recording_and_run_demo_agree() {
     use harness::demo::{record_episode, DemoConfig, Split};
@@ -288,26 +291,27 @@ fn evaluation_demo_recording_and_run_demo_agree() {
     let config = DemoConfig { image_size: 32, dense_every: 24 };
     for (name, seed, variation) in [("close_jar", 5, 0), ("push_buttons", 7, 2), ("stack_blocks", 9, 1), ("open_drawer", 3, 2)] {
         let task = tasks::by_name(name).unwrap();
-        if variation >= task.variation_count() {
-            continue;
-        }
         let mut env = Env::new(task.clone(), EnvConfig { render: false, ..Default::default() });
         let record = run_episode(&mut env, 0, seed, variation, &mut ScriptedPolicy::default());
-        let demo = record_episode(task, seed, variation, Split::Test, &config, &mut renderer).unwrap();
-        assert_eq!(record.success, demo.success, "{name} seed {seed} v{variation}");
-        assert_eq!(record.keyframes, demo.actions.len(), "{name} seed {seed} v{variation}");
+        let demo = record_episode(task.clone(), seed, variation, Split::Test, &config, &mut renderer).unwrap();
+        let label = format!("{name} seed {seed} v{variation}");
+        assert!(record.success, "{label}: {:?}", record.failure);
+        assert_eq!(record.success, demo.success, "{label}");
+        assert!(record.keyframes <= demo.actions.len() && demo.actions.len() == task_script_len(&task, seed, variation));
         for (a, b) in record.actions.iter().zip(&demo.actions) {
-            assert_eq!(a.outcome.name(), b.outcome);
-            assert_eq!(a.position, b.position);
+            assert_eq!(a.position, b.position, "{label}");
         }
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_kt"))
             .args(["run-demo", "--task", name, "--seed", &seed.to_string(), "--variation", &variation.to_string()])
             .output()
             .unwrap();
-        assert_eq!(out.status.success(), record.success, "{}", String::from_utf8_lossy(&out.stdout));
         let text = String::from_utf8_lossy(&out.stdout);
-        for (c, ok) in &record.conditions {
-            assert!(text.contains(&format!("[{}] {c}", if *ok { "x" } else { " " })), "{c} in {text}");
-        }
+        assert_eq!(out.status.success(), demo.success, "{label}: {text}");
+        assert_eq!(text.matches(" -> success").count() >= 1, demo.success, "{label}: {text}");
+        assert_eq!(text.lines().filter(|l| l.starts_with("  ") && l.contains(" steps, plan ")).count(), demo.actions.len());
     }
+}
+
+fn task_script_len(task: &Arc<dyn Task>, seed: u64, variation: usize) -> usize {
+    harness::task::instantiate(task.as_ref(), seed, variation).unwrap().demo.len()
 }

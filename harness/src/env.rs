@@ -39,11 +39,14 @@ pub struct EnvConfig {
     pub max_steps: Option<usize>,
     /// Physics, planner and workspace settings of every episode's world.
     pub world: WorldConfig,
+    /// Success stops the arm and terminates the episode (evaluation). Off, as RLBench's demo
+    /// generation plays every waypoint to its end, success only sets the reward.
+    pub stop_at_success: bool,
 }
 
 impl Default for EnvConfig {
     fn default() -> Self {
-        Self { render: true, image_size: 128, max_steps: None, world: WorldConfig::default() }
+        Self { render: true, image_size: 128, max_steps: None, world: WorldConfig::default(), stop_at_success: true }
     }
 }
 
@@ -348,10 +351,11 @@ impl Env {
             return Err(EnvError::EpisodeOver);
         }
         self.steps += 1;
+        let stop_at_success = self.config.stop_at_success;
         let TaskInstance { world, checks, .. } = inst;
         let report = world.execute_keyframe(keyframe, &mut |w| {
             hooks.arm_step(w);
-            if evaluate(checks, w).success {
+            if evaluate(checks, w).success && stop_at_success {
                 StepControl::Stop
             } else {
                 StepControl::Continue
@@ -365,7 +369,7 @@ impl Env {
             self.detail = report.detail.clone();
         }
         let success = self.evaluation.success && self.failure.is_none();
-        let terminated = success || self.failure.is_some();
+        let terminated = (success && self.config.stop_at_success) || self.failure.is_some();
         let truncated = !terminated && self.steps >= self.max_steps();
         if truncated {
             self.failure = Some(Failure::StepLimit);
@@ -535,3 +539,4 @@ pub fn rollout(
     }
     Rollout { success, steps, reports, info }
 }
+

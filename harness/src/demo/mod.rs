@@ -16,7 +16,7 @@ pub mod reader;
 pub mod record;
 
 pub use reader::{read_episode, DemoError, Episode, Frame, Sample, SampleStream};
-pub use record::{record_episode, write_mcap, DemoConfig, FrameRecord, RecordedEpisode};
+pub use record::{play_script, record_episode, write_mcap, DemoConfig, FrameRecord, RecordedEpisode};
 
 pub const TOPIC_TF: &str = "/tf";
 pub const TOPIC_STATE: &str = "/robot/state";

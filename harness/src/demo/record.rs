@@ -2,7 +2,7 @@
 
 use super::*;
 use crate::camera::{rlbench_cameras, CameraSpec};
-use crate::env::{rollout, Env, EnvConfig, Failure, RolloutHooks, StepHooks, StepResult};
+use crate::env::{rollout, Env, EnvConfig, Failure, Rollout, RolloutHooks, StepHooks, StepResult};
 use crate::eval::ScriptedPolicy;
 use crate::execute::Outcome;
 use crate::math::DPose3;
@@ -170,11 +170,33 @@ impl RolloutHooks for Recorder<'_> {
     }
 }
 
-/// Runs the scripted demo of `task` (variation `variation`) for `seed` in an [`Env`], exactly
-/// as an evaluation of the scripted oracle runs it (stopping at success), and records it: one
-/// frame before the first motion, a frame every `dense_every` physics steps while the arm
-/// moves (faster than the keyframe heuristic's stop threshold), and one frame after each
-/// keyframe (after its gripper action; gripper motion itself is not recorded, as in RLBench).
+/// Plays the task's scripted demonstration to its end, as RLBench's demo generation does
+/// (`Scene.get_demo`): every waypoint's path is run whole, success only sets the reward, and the
+/// demo succeeds if the task's checks hold after the last keyframe. The environment must have
+/// `stop_at_success` off. A scene that cannot be built is reported as `infeasible_scene`.
+pub fn play_script(env: &mut Env, seed: u64, variation: usize, hooks: &mut dyn RolloutHooks) -> Rollout {
+    debug_assert!(!env.config().stop_at_success, "a demo plays its whole script");
+    let mut script = ScriptedPolicy::default();
+    let mut run = rollout(env, &mut script, seed, variation, hooks);
+    if run.info.failure == Some(Failure::PolicyError) && script.finished() {
+        // Running out of script is how a demo ends, not a failure.
+        run.info.failure = None;
+        run.info.detail.clear();
+        run.success = run.steps.last().is_some_and(|s| s.success);
+        if !run.success {
+            run.info.failure = Some(Failure::StepLimit);
+            run.info.detail = format!("the task's checks do not hold after the script's {} keyframes", run.steps.len());
+        }
+    }
+    run
+}
+
+
+/// Plays the scripted demo of `task` (variation `variation`) for `seed` in an [`Env`] to its
+/// end, as RLBench's demo generation does ([`play_script`]), and records it: one frame before
+/// the first motion, a frame every `dense_every` physics steps while the arm moves (faster than
+/// the keyframe heuristic's stop threshold), and one frame after each keyframe (after its
+/// gripper action; gripper motion itself is not recorded, as in RLBench).
 pub fn record_episode(
     task: Arc<dyn Task>,
     seed: u64,
@@ -184,7 +206,10 @@ pub fn record_episode(
     renderer: &mut Renderer,
 ) -> Result<RecordedEpisode, DemoError> {
     let name = task.name().to_string();
-    let mut env = Env::new(task, EnvConfig { render: false, image_size: config.image_size, ..Default::default() });
+    let mut env = Env::new(
+        task,
+        EnvConfig { render: false, image_size: config.image_size, stop_at_success: false, ..Default::default() },
+    );
     let mut recorder = Recorder {
         renderer,
         cameras: rlbench_cameras(config.image_size, config.image_size),
@@ -196,7 +221,7 @@ pub fn record_episode(
         actions: Vec::new(),
         error: None,
     };
-    let run = rollout(&mut env, &mut ScriptedPolicy::default(), seed, variation, &mut recorder);
+    let run = play_script(&mut env, seed, variation, &mut recorder);
     if let Some(e) = recorder.error {
         return Err(DemoError::new(None, e.to_string()));
     }
@@ -211,7 +236,7 @@ pub fn record_episode(
             recorder.actions.last().map_or("", |a| a.name.as_str()),
             info.detail
         ),
-        _ => format!("the task's checks never held:\n{}", info.evaluation),
+        _ => format!("the task's checks do not hold at the end of the script:\n{}", info.evaluation),
     });
     Ok(RecordedEpisode {
         task: name,

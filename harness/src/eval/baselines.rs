@@ -19,6 +19,13 @@ pub struct ScriptedPolicy {
     next: usize,
 }
 
+impl ScriptedPolicy {
+    /// Whether every scripted keyframe has been handed out.
+    pub fn finished(&self) -> bool {
+        self.next >= self.keyframes.len()
+    }
+}
+
 impl Policy for ScriptedPolicy {
     fn name(&self) -> String {
         "scripted".into()

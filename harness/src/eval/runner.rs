@@ -250,6 +250,7 @@ pub fn run_batch(
         image_size: options.image_size,
         max_steps: Some(options.max_keyframes),
         world: WorldConfig { ignore_collisions_skips_table: options.ignore_collisions_skips_table, ..Default::default() },
+        stop_at_success: true,
     };
     let workers = options.jobs.max(1).min(jobs.len().max(1));
     let next = std::sync::atomic::AtomicUsize::new(0);
