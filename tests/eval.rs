@@ -91,6 +91,36 @@ fn two_shards_merged_equal_the_unsharded_run() {
     assert_eq!(s0.tasks[0].episodes, 3);
     let merged = merge(&[&a, &b], &scratch("merged")).unwrap();
     assert_eq!(merged, whole);
+    // One shard alone, or one shard twice, is not the run: refused, and nothing is written.
+    let alone = scratch("alone");
+    let e = merge(&[&a], &alone).unwrap_err();
+    assert!(e.contains("6 of the run's 12 episodes") && e.contains("merge every shard"), "{e}");
+    assert!(!alone.join("summary.json").exists());
+    let e = merge(&[&a, &b, &a], &scratch("twice")).unwrap_err();
+    assert!(e.contains("in an earlier folder too"), "{e}");
+}
+
+#[test]
+fn records_that_do_not_belong_to_the_run_are_refused_naming_the_line() {
+    let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
+    let out = scratch("foreign");
+    run(&scripted, &tasks, 3, None, false, &out);
+    let path = out.join("episodes.jsonl");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let resume = BatchOptions { episodes: 3, resume: true, ..Default::default() };
+    let rec: serde_json::Value = serde_json::from_str(text.lines().nth(1).unwrap()).unwrap();
+    for (what, edit, expected) in [
+        ("index outside the run", ("index", serde_json::json!(7)), "outside this run's 3 episodes"),
+        ("seed of another index", ("seed", serde_json::json!(12345)), "has seed 12345"),
+        ("another task", ("task", serde_json::json!("close_jar")), "not one of this run's"),
+    ] {
+        let mut bad = rec.clone();
+        bad[edit.0] = edit.1;
+        let lines: Vec<String> = vec![text.lines().next().unwrap().into(), bad.to_string()];
+        std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+        let e = run_batch(&tasks, &scripted, &resume, info("scripted", &tasks, 3), &out, &mut |_| {}).unwrap_err();
+        assert!(e.contains("episodes.jsonl:2:") && e.contains(expected), "{what}: {e}");
+    }
 }
 
 /// The scripted oracle, but it panics in one chosen episode.

@@ -315,16 +315,17 @@ impl Env {
     /// Builds the episode of `variation` for `seed`: the same arguments give the same episode.
     pub fn reset(&mut self, seed: u64, variation: usize) -> Result<(Observation, Info), EnvError> {
         self.episode = None;
+        self.steps = 0;
+        self.over = false;
+        self.failure = None;
+        self.detail.clear();
+        self.evaluation = Evaluation { success: false, conditions: Vec::new() };
         let inst = instantiate_with(self.task.as_ref(), seed, variation, &self.config.world)?;
         // RLBench checks nothing at reset: the conditions are shown on a copy, so no latched
         // sequence advances before the first action.
         let mut checks = inst.checks.clone();
         self.evaluation = evaluate(&mut checks, &inst.world);
         self.episode = Some(inst);
-        self.steps = 0;
-        self.over = false;
-        self.failure = None;
-        self.detail.clear();
         let observation = self.observe()?;
         Ok((observation, self.info(None)))
     }

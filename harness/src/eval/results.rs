@@ -218,6 +218,35 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// interrupted run leaves (the write was torn) and is dropped; any other line that does not
 /// parse, or that repeats an episode, is an error naming the file and the line.
 pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>, String> {
+    Ok(numbered_records(path)?.into_iter().map(|(_, r)| r).collect())
+}
+
+/// [`read_records`], each record also checked against the run it belongs to: a task of the
+/// run, an index inside it, and the test seed that index derives from the run's base seed.
+pub fn read_run_records(path: &Path, run: &RunInfo) -> Result<Vec<EpisodeRecord>, String> {
+    let split = crate::demo::Split::parse(&run.split).unwrap_or(crate::demo::Split::Test);
+    let mut out = Vec::new();
+    for (line, r) in numbered_records(path)? {
+        let at = format!("{}:{line}", path.display());
+        if !run.tasks.contains(&r.task) {
+            return Err(format!("{at}: task {} is not one of this run's ({})", r.task, run.tasks.join(", ")));
+        }
+        if r.index >= run.episodes {
+            return Err(format!("{at}: episode {} of {} is outside this run's {} episodes", r.index, r.task, run.episodes));
+        }
+        let seed = split.episode_seed(run.base_seed, r.index);
+        if r.seed != seed {
+            return Err(format!(
+                "{at}: episode {} of {} has seed {}, but this run's base seed {} gives it {seed}",
+                r.index, r.task, r.seed, run.base_seed
+            ));
+        }
+        out.push(r);
+    }
+    Ok(out)
+}
+
+fn numbered_records(path: &Path) -> Result<Vec<(usize, EpisodeRecord)>, String> {
     let text = match std::fs::read(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
@@ -243,7 +272,7 @@ pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>, String> {
                         r.task
                     ));
                 }
-                out.push(r)
+                out.push((i + 1, r))
             }
             Err(_) if torn && i + 1 == lines.len() => {}
             Err(e) => return Err(format!("{}:{}: not an episode record: {e}", path.display(), i + 1)),
@@ -290,11 +319,37 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<Summary, String> {
         } else {
             run = Some(info);
         }
-        for r in read_records(&d.join("episodes.jsonl"))? {
-            records.insert((r.task.clone(), r.index), r);
+        let path = d.join("episodes.jsonl");
+        for r in read_run_records(&path, run.as_ref().expect("set above"))? {
+            let key = (r.task.clone(), r.index);
+            if records.contains_key(&key) {
+                return Err(format!(
+                    "{}: episode {} of {} is in an earlier folder too (a shard given twice?)",
+                    path.display(),
+                    r.index,
+                    r.task
+                ));
+            }
+            records.insert(key, r);
         }
     }
     let run = run.ok_or("no folders to merge")?;
+    // A merge is the whole run: a summary that promises more episodes than it holds would lie.
+    let missing: Vec<String> = run
+        .tasks
+        .iter()
+        .flat_map(|t| (0..run.episodes).map(move |i| (t, i)))
+        .filter(|(t, i)| !records.contains_key(&((*t).clone(), *i)))
+        .map(|(t, i)| format!("{t} {i}"))
+        .collect();
+    if !missing.is_empty() {
+        return Err(format!(
+            "{} of the run's {} episodes are in none of the folders (first: {}): merge every shard",
+            missing.len(),
+            run.tasks.len() as u64 * run.episodes,
+            missing.iter().take(5).cloned().collect::<Vec<_>>().join(", ")
+        ));
+    }
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let all: Vec<EpisodeRecord> = records.into_values().collect();
     let mut text = String::new();

@@ -1,6 +1,6 @@
 //! Running episodes and batches of episodes, with resume and shards.
 
-use super::results::{append_record, read_records, write_atomic, EpisodeRecord, RunInfo, Summary};
+use super::results::{append_record, read_records, read_run_records, write_atomic, EpisodeRecord, RunInfo, Summary};
 use crate::demo::Split;
 use crate::env::{rollout, Env, EnvConfig, Failure, NoRolloutHooks, Rollout};
 use crate::policy::Policy;
@@ -224,6 +224,8 @@ pub fn run_batch(
             ));
         }
     }
+    // The records kept must belong to this run (task, index, seed).
+    let existing = read_run_records(&episodes_path, &info)?;
     write_atomic(&run_path, serde_json::to_string_pretty(&info).expect("serializable").as_bytes())
         .map_err(|e| format!("{}: {e}", run_path.display()))?;
     // A line cut off by an interrupted run is rewritten away.
