@@ -547,7 +547,10 @@ fn run_demo(name: &str, seed: u64, variation: &str) -> Result<ExitCode> {
         );
         println!("{}", info.evaluation);
         if let Some(f) = info.failure.filter(|_| !run.success) {
-            println!("  ended: {f}{}", if info.detail.is_empty() { String::new() } else { format!(" ({})", info.detail) });
+            println!(
+                "  ended: {f}{}",
+                if info.detail.is_empty() { String::new() } else { format!(" ({})", info.detail) }
+            );
         }
         all_ok &= run.success;
     }
@@ -933,50 +936,47 @@ fn eval(
     let start = Instant::now();
     type Factory = Box<harness::eval::PolicyFactory<'static>>;
     // One run per checkpoint: the transporter has one per task. Each worker loads its own copy.
-    let groups: Vec<(Vec<Arc<dyn harness::task::Task>>, Factory, String, serde_json::Value)> =
-        if let Some(ckpt) = policy_spec.strip_prefix("transporter:") {
-            let root = std::path::PathBuf::from(ckpt);
-            let mut g = Vec::new();
-            for t in task_list {
-                let dir = if root.join(t.name()).join("config.json").exists() {
-                    root.join(t.name())
-                } else {
-                    root.clone()
-                };
-                // Loaded once here so a bad checkpoint is reported before any episode runs.
-                let tr = policy::Transporter::load(&dir, None)?;
-                let config = serde_json::to_value(&tr.config).unwrap_or_default();
-                let name = format!("transporter:{ckpt}");
-                let label = name.clone();
-                let factory: Factory = Box::new(move |_: &dyn harness::task::Task| {
-                    let tr = policy::Transporter::load(&dir, None).map_err(|e| e.to_string())?;
-                    Ok(Box::new(policy::TransporterPolicy::new(tr, label.clone())) as Box<dyn harness::policy::Policy>)
-                });
-                g.push((vec![t], factory, name, config));
-            }
-            g
-        } else {
-            let factory: Factory = match policy_spec {
-                "scripted" => Box::new(|_: &dyn harness::task::Task| {
-                    Ok(Box::new(ScriptedPolicy::default()) as Box<dyn harness::policy::Policy>)
-                }),
-                "random" => Box::new(|_: &dyn harness::task::Task| {
-                    Ok(Box::new(RandomPolicy::default()) as Box<dyn harness::policy::Policy>)
-                }),
-                other if other.starts_with("replay:") => {
-                    let dir = std::path::PathBuf::from(&other["replay:".len()..]);
-                    if !dir.is_dir() {
-                        bail!("replay:{}: not a folder of demo files", dir.display());
-                    }
-                    Box::new(move |_: &dyn harness::task::Task| {
-                        Ok(Box::new(ReplayPolicy::new(dir.clone())) as Box<dyn harness::policy::Policy>)
-                    })
+    let groups: Vec<(Vec<Arc<dyn harness::task::Task>>, Factory, String, serde_json::Value)> = if let Some(ckpt) =
+        policy_spec.strip_prefix("transporter:")
+    {
+        let root = std::path::PathBuf::from(ckpt);
+        let mut g = Vec::new();
+        for t in task_list {
+            let dir = if root.join(t.name()).join("config.json").exists() { root.join(t.name()) } else { root.clone() };
+            // Loaded once here so a bad checkpoint is reported before any episode runs.
+            let tr = policy::Transporter::load(&dir, None)?;
+            let config = serde_json::to_value(&tr.config).unwrap_or_default();
+            let name = format!("transporter:{ckpt}");
+            let label = name.clone();
+            let factory: Factory = Box::new(move |_: &dyn harness::task::Task| {
+                let tr = policy::Transporter::load(&dir, None).map_err(|e| e.to_string())?;
+                Ok(Box::new(policy::TransporterPolicy::new(tr, label.clone())) as Box<dyn harness::policy::Policy>)
+            });
+            g.push((vec![t], factory, name, config));
+        }
+        g
+    } else {
+        let factory: Factory = match policy_spec {
+            "scripted" => Box::new(|_: &dyn harness::task::Task| {
+                Ok(Box::new(ScriptedPolicy::default()) as Box<dyn harness::policy::Policy>)
+            }),
+            "random" => Box::new(|_: &dyn harness::task::Task| {
+                Ok(Box::new(RandomPolicy::default()) as Box<dyn harness::policy::Policy>)
+            }),
+            other if other.starts_with("replay:") => {
+                let dir = std::path::PathBuf::from(&other["replay:".len()..]);
+                if !dir.is_dir() {
+                    bail!("replay:{}: not a folder of demo files", dir.display());
                 }
-                other => bail!("unknown policy \"{other}\": use scripted, random, replay:DEMOS or transporter:CKPT"),
-            };
-            let name = factory(task_list[0].as_ref()).map_err(anyhow::Error::msg)?.name();
-            vec![(task_list, factory, name, serde_json::json!({}))]
+                Box::new(move |_: &dyn harness::task::Task| {
+                    Ok(Box::new(ReplayPolicy::new(dir.clone())) as Box<dyn harness::policy::Policy>)
+                })
+            }
+            other => bail!("unknown policy \"{other}\": use scripted, random, replay:DEMOS or transporter:CKPT"),
         };
+        let name = factory(task_list[0].as_ref()).map_err(anyhow::Error::msg)?.name();
+        vec![(task_list, factory, name, serde_json::json!({}))]
+    };
     let multi = groups.len() > 1;
     let mut summaries = Vec::new();
     for (ts, factory, name, config) in groups {
@@ -1009,7 +1009,11 @@ fn eval(
                 "{} {}: {}",
                 r.task,
                 r.index,
-                if r.success { "success".to_string() } else { r.failure.map(|f| f.name().to_string()).unwrap_or_default() }
+                if r.success {
+                    "success".to_string()
+                } else {
+                    r.failure.map(|f| f.name().to_string()).unwrap_or_default()
+                }
             ));
             bar.inc(1);
         })

@@ -55,8 +55,13 @@ impl Task for DropBlock {
     }
     fn build(&self, scene: &mut SceneBuilder, t: &DPose3, _: usize, _: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
         let block_pose = *t * DPose3::from_translation(DVec3::new(0.0, 0.0, BLOCK_HALF));
-        let block =
-            scene.add_object(ObjectSpec::cuboid("block", DVec3::splat(BLOCK_HALF), block_pose, 0.05, [1.0, 0.0, 0.0, 1.0]));
+        let block = scene.add_object(ObjectSpec::cuboid(
+            "block",
+            DVec3::splat(BLOCK_HALF),
+            block_pose,
+            0.05,
+            [1.0, 0.0, 0.0, 1.0],
+        ));
         let mut demo: Vec<DemoStep> =
             pick_keyframes(scene, block).into_iter().map(|k| DemoStep::new("pick", k)).collect();
         let mut carried = demo.last().unwrap().keyframe.pose;
@@ -289,7 +294,9 @@ fn evaluation_demo_recording_and_run_demo_agree() {
     use harness::demo::{record_episode, DemoConfig, Split};
     let mut renderer = harness::render::Renderer::new(32, 32, 4).expect("a wgpu adapter (mesa-vulkan-drivers)");
     let config = DemoConfig { image_size: 32, dense_every: 24 };
-    for (name, seed, variation) in [("close_jar", 5, 0), ("push_buttons", 7, 2), ("stack_blocks", 9, 1), ("open_drawer", 3, 2)] {
+    for (name, seed, variation) in
+        [("close_jar", 5, 0), ("push_buttons", 7, 2), ("stack_blocks", 9, 1), ("open_drawer", 3, 2)]
+    {
         let task = tasks::by_name(name).unwrap();
         let mut env = Env::new(task.clone(), EnvConfig { render: false, ..Default::default() });
         let record = run_episode(&mut env, 0, seed, variation, &mut ScriptedPolicy::default());
@@ -297,7 +304,9 @@ fn evaluation_demo_recording_and_run_demo_agree() {
         let label = format!("{name} seed {seed} v{variation}");
         assert!(record.success, "{label}: {:?}", record.failure);
         assert_eq!(record.success, demo.success, "{label}");
-        assert!(record.keyframes <= demo.actions.len() && demo.actions.len() == task_script_len(&task, seed, variation));
+        assert!(
+            record.keyframes <= demo.actions.len() && demo.actions.len() == task_script_len(&task, seed, variation)
+        );
         for (a, b) in record.actions.iter().zip(&demo.actions) {
             assert_eq!(a.position, b.position, "{label}");
         }
@@ -308,7 +317,10 @@ fn evaluation_demo_recording_and_run_demo_agree() {
         let text = String::from_utf8_lossy(&out.stdout);
         assert_eq!(out.status.success(), demo.success, "{label}: {text}");
         assert_eq!(text.matches(" -> success").count() >= 1, demo.success, "{label}: {text}");
-        assert_eq!(text.lines().filter(|l| l.starts_with("  ") && l.contains(" steps, plan ")).count(), demo.actions.len());
+        assert_eq!(
+            text.lines().filter(|l| l.starts_with("  ") && l.contains(" steps, plan ")).count(),
+            demo.actions.len()
+        );
     }
 }
 

@@ -1,6 +1,8 @@
 //! Evaluation: the oracle and random baselines, shards, crashes, and resuming.
 
-use harness::eval::{merge, run_batch, BatchOptions, PolicyFactory, RandomPolicy, RunInfo, ScriptedPolicy, Shard, Summary};
+use harness::eval::{
+    merge, run_batch, BatchOptions, PolicyFactory, RandomPolicy, RunInfo, ScriptedPolicy, Shard, Summary,
+};
 use harness::policy::Policy;
 use harness::task::{Task, TaskInstance};
 use std::path::PathBuf;

@@ -124,4 +124,3 @@ fn a_monitor_can_stop_a_motion() {
     assert_eq!(r.outcome, Outcome::Stopped);
     assert_eq!(r.steps, 10);
 }
-

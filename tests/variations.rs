@@ -24,10 +24,7 @@ fn every_variation_succeeds(task: &str, variations: usize, distinct_goals: usize
             if r.success {
                 ok += 1;
             } else {
-                failures.push(format!(
-                    "seed {seed}: {:?} {}\n{}",
-                    r.info.failure, r.info.detail, r.info.evaluation
-                ));
+                failures.push(format!("seed {seed}: {:?} {}\n{}", r.info.failure, r.info.detail, r.info.evaluation));
             }
         }
         if ok < 19 {

@@ -65,7 +65,10 @@ impl Action {
     /// From RLBench's layout `[x, y, z, qx, qy, qz, qw, gripper_open, ignore_collisions]`.
     pub fn from_slice(v: &[f64]) -> Result<Self, String> {
         if v.len() != 9 {
-            return Err(format!("an action has 9 numbers (position, quaternion xyzw, gripper, ignore_collisions), got {}", v.len()));
+            return Err(format!(
+                "an action has 9 numbers (position, quaternion xyzw, gripper, ignore_collisions), got {}",
+                v.len()
+            ));
         }
         let names = ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_open", "ignore_collisions"];
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {
@@ -540,4 +543,3 @@ pub fn rollout(
     }
     Rollout { success, steps, reports, info }
 }
-

@@ -148,7 +148,10 @@ pub fn place_task(task: &dyn Task, rng: &mut ChaCha8Rng) -> Option<DPose3> {
         for (a, r) in range.iter_mut().enumerate() {
             let (rmin, rmax) =
                 rotated.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[a]), h.max(p[a])));
-            *r = (WORKSPACE_CENTRE[a] - WORKSPACE_SIZE[a] / 2.0 - rmin, WORKSPACE_CENTRE[a] + WORKSPACE_SIZE[a] / 2.0 - rmax);
+            *r = (
+                WORKSPACE_CENTRE[a] - WORKSPACE_SIZE[a] / 2.0 - rmin,
+                WORKSPACE_CENTRE[a] + WORKSPACE_SIZE[a] / 2.0 - rmax,
+            );
         }
         if range.iter().any(|(l, h)| h <= l) {
             continue;

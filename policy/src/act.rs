@@ -2,8 +2,8 @@
 
 use crate::data::{crop_at, scene_grid};
 use crate::train::Transporter;
-use harness::observation::Observation;
 use harness::execute::{Keyframe, Motion};
+use harness::observation::Observation;
 use harness::voxel::SCENE_MIN;
 
 pub struct TransporterPolicy {

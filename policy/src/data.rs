@@ -5,8 +5,8 @@ use crate::config::KeyframeTransporterConfig;
 use crate::sampling::inhand_crop;
 use crate::train::{TrainSample, Transporter};
 use harness::demo::Sample;
-use harness::observation::Observation;
 use harness::math::DPose3;
+use harness::observation::Observation;
 use harness::pointcloud::PointCloud;
 use harness::voxel::{VoxelGrid, CH_OCCUPANCY, SCENE_MAX, SCENE_MIN};
 

@@ -58,7 +58,13 @@ impl Task for CloseJar {
         colors::COLORS.len()
     }
 
-    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn build(
+        &self,
+        world: &mut SceneBuilder,
+        t: &DPose3,
+        variation: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Scene, TaskError> {
         let model = PropModel::builtin("jar.urdf")?;
         let mut spawner = Spawner::new(&[Boundary::new([-0.166, -0.275], [0.166, 0.097])]);
         let mut places = Vec::new();

@@ -58,7 +58,13 @@ impl Task for OpenDrawer {
         DRAWERS.len()
     }
 
-    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, _rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn build(
+        &self,
+        world: &mut SceneBuilder,
+        t: &DPose3,
+        variation: usize,
+        _rng: &mut ChaCha8Rng,
+    ) -> Result<Scene, TaskError> {
         let (option, joint_name, handle_z, turn, pull) = DRAWERS[variation];
         let chest = PropModel::builtin("chest_of_drawers.urdf")?;
         let prop = world.add_prop("chest", &chest, *t, true, &[], &[]);

@@ -58,7 +58,13 @@ impl Task for PlaceWineAtRackLocation {
         SLOTS.len()
     }
 
-    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, _rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn build(
+        &self,
+        world: &mut SceneBuilder,
+        t: &DPose3,
+        variation: usize,
+        _rng: &mut ChaCha8Rng,
+    ) -> Result<Scene, TaskError> {
         let (location, slot_x) = SLOTS[variation];
         let rack = PropModel::builtin("wine_rack.urdf")?;
         world.add_prop("rack", &rack, *t, true, &[], &[]);
@@ -131,10 +137,7 @@ impl Task for PlaceWineAtRackLocation {
                     "slide over the slot",
                     Keyframe::linear(grip(t, [slot_x, lay_y, lay_z + 0.05], down), 0.0, true),
                 ),
-                DemoStep::new(
-                    "lower and release",
-                    Keyframe::linear(grip(t, [slot_x, lay_y, lay_z], down), 1.0, true),
-                ),
+                DemoStep::new("lower and release", Keyframe::linear(grip(t, [slot_x, lay_y, lay_z], down), 1.0, true)),
             ],
         })
     }

@@ -80,7 +80,13 @@ impl Task for PushButtons {
         (n * (n - 1) * (n - 2) * MAX_TARGET_BUTTONS).min(MAX_VARIATIONS)
     }
 
-    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn build(
+        &self,
+        world: &mut SceneBuilder,
+        t: &DPose3,
+        variation: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Scene, TaskError> {
         let model = PropModel::builtin("push_button.urdf")?;
         let to_push = 1 + variation % MAX_TARGET_BUTTONS;
         let mut button_colors = permutation(variation / MAX_TARGET_BUTTONS);
@@ -102,8 +108,14 @@ impl Task for PushButtons {
         let mut joints = Vec::new();
         for (i, p) in places.iter().enumerate() {
             let base = colors::rgba(button_colors[i]);
-            let prop =
-                world.add_prop(&format!("button_{i}"), &model, p.pose(t, 0.0), true, &[], &[("base", base), ("cap", CAP_RED)]);
+            let prop = world.add_prop(
+                &format!("button_{i}"),
+                &model,
+                p.pose(t, 0.0),
+                true,
+                &[],
+                &[("base", base), ("cap", CAP_RED)],
+            );
             joints.push(prop.joint("cap_joint").expect("the button has a cap joint").clone());
         }
         let rot = top_down(0.0);
@@ -119,10 +131,11 @@ impl Task for PushButtons {
             ));
             demo.push(DemoStep::new(&format!("press the {} button", names[k]), Keyframe::linear(pressed, 0.1, true)));
         }
-        let mut rtn = [format!("push the {} button", names[0]), format!("press the {} button", names[0]), format!(
-            "push down the button with the {} base",
-            names[0]
-        )];
+        let mut rtn = [
+            format!("push the {} button", names[0]),
+            format!("press the {} button", names[0]),
+            format!("push down the button with the {} base", names[0]),
+        ];
         for name in names.iter().take(to_push).skip(1) {
             rtn[0] += &format!(", then push the {name} button");
             rtn[1] += &format!(", then press the {name} button");

@@ -23,7 +23,7 @@ use harness::geometry::Geometry;
 use harness::math::{DPose3, DQuat, DVec3};
 use harness::scene::SceneBuilder;
 use harness::task::{DemoStep, Scene, Task, TaskError};
-use harness::world::{ObjectSpec};
+use harness::world::ObjectSpec;
 use rand_chacha::ChaCha8Rng;
 
 pub struct ReachAndDrag;
@@ -54,7 +54,13 @@ impl Task for ReachAndDrag {
         colors::COLORS.len()
     }
 
-    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, _rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn build(
+        &self,
+        world: &mut SceneBuilder,
+        t: &DPose3,
+        variation: usize,
+        _rng: &mut ChaCha8Rng,
+    ) -> Result<Scene, TaskError> {
         let color = colors::COLORS[variation].0;
         let flat = |xy: [f64; 2]| *t * DPose3::from_translation(DVec3::new(xy[0], xy[1], 0.0005));
         let square = Geometry::Box { half_extents: DVec3::new(SQUARE_HALF, SQUARE_HALF, 0.0005) };

@@ -206,7 +206,8 @@ impl Spawner {
         if (0..2).any(|a| e[a] >= b.half_size(a)) {
             return Attempt::BoundaryFail;
         }
-        let xy = [rng.random_range(b.min[0] + e[0]..b.max[0] - e[0]), rng.random_range(b.min[1] + e[1]..b.max[1] - e[1])];
+        let xy =
+            [rng.random_range(b.min[0] + e[0]..b.max[0] - e[0]), rng.random_range(b.min[1] + e[1]..b.max[1] - e[1])];
         let candidate = Placed { xy, yaw, footprint, boundary: index };
         if self.placed.iter().any(|p| p.overlaps(&candidate)) {
             return Attempt::CollisionFail;
@@ -287,7 +288,8 @@ mod tests {
 
     /// Whether segment pq crosses segment rs (proper or touching).
     fn segments_cross(p: [f64; 2], q: [f64; 2], r: [f64; 2], s: [f64; 2]) -> bool {
-        let orient = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+        let orient =
+            |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
         let (d1, d2) = (orient(r, s, p), orient(r, s, q));
         let (d3, d4) = (orient(p, q, r), orient(p, q, s));
         d1 * d2 <= 0.0 && d3 * d4 <= 0.0
@@ -380,12 +382,7 @@ mod tests {
             for i in 0..p.len() {
                 for j in 0..i {
                     checked += 1;
-                    assert!(
-                        !polygons_overlap(&corners(&p[i]), &corners(&p[j])),
-                        "{:?} overlaps {:?}",
-                        p[i],
-                        p[j]
-                    );
+                    assert!(!polygons_overlap(&corners(&p[i]), &corners(&p[j])), "{:?} overlaps {:?}", p[i], p[j]);
                 }
             }
         }

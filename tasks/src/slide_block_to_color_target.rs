@@ -110,7 +110,13 @@ impl Task for SlideBlockToColorTarget {
         SQUARES.len()
     }
 
-    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, _rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn build(
+        &self,
+        world: &mut SceneBuilder,
+        t: &DPose3,
+        variation: usize,
+        _rng: &mut ChaCha8Rng,
+    ) -> Result<Scene, TaskError> {
         let square = Geometry::Box { half_extents: DVec3::new(SQUARE_HALF, SQUARE_HALF, 0.0005) };
         for (_, xy, c) in SQUARES {
             world.add_marker(
@@ -141,14 +147,20 @@ impl Task for SlideBlockToColorTarget {
             let (start, end, yaw) = (leg.start(), leg.end(), leg.yaw());
             let last = k + 1 == legs.len();
             if k == 0 {
-                demo.push(DemoStep::new("behind the block, pads half open", Keyframe::planned(at(start, z, yaw), 0.5, false)));
+                demo.push(DemoStep::new(
+                    "behind the block, pads half open",
+                    Keyframe::planned(at(start, z, yaw), 0.5, false),
+                ));
             } else {
                 // Straight up off the cube, over to its new back side (the planner keeps the
                 // fingers clear of it), and down behind it. Planning the move over straight
                 // from the pads' contact lands on other IK branches, whose next straight line
                 // is often not followable.
                 let prev = &legs[k - 1];
-                demo.push(DemoStep::new("lift off the block", Keyframe::linear(at(prev.end(), OVER_Z, prev.yaw()), 0.5, true)));
+                demo.push(DemoStep::new(
+                    "lift off the block",
+                    Keyframe::linear(at(prev.end(), OVER_Z, prev.yaw()), 0.5, true),
+                ));
                 demo.push(DemoStep::new(
                     "over to the block's other side",
                     Keyframe::planned(at(start, OVER_Z, yaw), 0.5, false),

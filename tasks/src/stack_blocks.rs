@@ -84,7 +84,13 @@ impl Task for StackBlocks {
         colors::COLORS.len() * STACK_COUNTS
     }
 
-    fn build(&self, world: &mut SceneBuilder, t: &DPose3, variation: usize, rng: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+    fn build(
+        &self,
+        world: &mut SceneBuilder,
+        t: &DPose3,
+        variation: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Scene, TaskError> {
         let color_index = variation / STACK_COUNTS;
         let stack = 2 + variation % STACK_COUNTS;
         let color = colors::COLORS[color_index].0;
@@ -192,7 +198,10 @@ mod tests {
             assert!(quarter_turns_apart(g, yaw), "{g} is not a quarter turn of {yaw}");
             assert!(g.abs() <= FRAC_PI_2 + 1e-9, "{g} not the nearest zero of its axis");
             let to_pad = (-xy[1]).atan2(-xy[0]);
-            assert!((g - to_pad).cos().abs() <= (PI / 4.0).cos() + 1e-9, "closing axis {g} points at the pad ({to_pad})");
+            assert!(
+                (g - to_pad).cos().abs() <= (PI / 4.0).cos() + 1e-9,
+                "closing axis {g} points at the pad ({to_pad})"
+            );
         }
         // Away from the pad: the quarter turn nearest zero.
         assert!((grasp_yaw([0.25, 0.2], 1.4) - (1.4 - FRAC_PI_2)).abs() < 1e-12);

@@ -10,10 +10,10 @@ use crate::observation::{capture, object_poses, Observation};
 use crate::render::Renderer;
 use crate::task::{DemoStep, Task};
 use crate::world::World;
-use std::sync::Arc;
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
+use std::sync::Arc;
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DemoConfig {
@@ -163,7 +163,10 @@ impl RolloutHooks for Recorder<'_> {
             quaternion_xyzw: [q.x, q.y, q.z, q.w],
             gripper_open: keyframe.gripper_open,
             ignore_collisions: keyframe.ignore_collisions,
-            motion: serde_json::to_value(keyframe.motion).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default(),
+            motion: serde_json::to_value(keyframe.motion)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default(),
             outcome: outcome.name().to_string(),
             frame: self.frames.len().saturating_sub(1),
         });
@@ -190,7 +193,6 @@ pub fn play_script(env: &mut Env, seed: u64, variation: usize, hooks: &mut dyn R
     }
     run
 }
-
 
 /// Plays the scripted demo of `task` (variation `variation`) for `seed` in an [`Env`] to its
 /// end, as RLBench's demo generation does ([`play_script`]), and records it: one frame before

@@ -4,13 +4,13 @@
 use crate::demo::{read_episode, Episode, SampleStream};
 use crate::env::Action;
 use crate::execute::Keyframe;
-use crate::observation::Observation;
-use std::path::PathBuf;
 use crate::math::{DQuat, DVec3};
+use crate::observation::Observation;
 use crate::policy::Policy;
 use crate::task::TaskInstance;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::path::PathBuf;
 
 /// Replays the task's scripted keyframes (an upper bound: what the harness can execute).
 #[derive(Default)]
@@ -107,7 +107,8 @@ impl ReplayPolicy {
     fn load(&self, task: &str, seed: u64, variation: usize) -> Result<Vec<Action>, String> {
         let files = SampleStream::files(&self.dir).map_err(|e| e.to_string())?;
         let suffix = format!("_seed_{seed}.mcap");
-        let mut candidates = files.iter().filter(|f| f.file_name().is_some_and(|n| n.to_string_lossy().ends_with(&suffix)));
+        let mut candidates =
+            files.iter().filter(|f| f.file_name().is_some_and(|n| n.to_string_lossy().ends_with(&suffix)));
         let episode = candidates
             .find_map(|f| {
                 read_episode(f).ok().filter(|e| {

@@ -232,7 +232,10 @@ pub fn read_run_records(path: &Path, run: &RunInfo) -> Result<Vec<EpisodeRecord>
             return Err(format!("{at}: task {} is not one of this run's ({})", r.task, run.tasks.join(", ")));
         }
         if r.index >= run.episodes {
-            return Err(format!("{at}: episode {} of {} is outside this run's {} episodes", r.index, r.task, run.episodes));
+            return Err(format!(
+                "{at}: episode {} of {} is outside this run's {} episodes",
+                r.index, r.task, run.episodes
+            ));
         }
         let seed = split.episode_seed(run.base_seed, r.index);
         if r.seed != seed {

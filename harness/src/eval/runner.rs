@@ -65,7 +65,9 @@ impl Variations {
     pub fn parse(s: &str) -> Result<Self, String> {
         match s.trim() {
             "all" => Ok(Variations::All),
-            v => v.parse().map(Variations::One).map_err(|_| format!("--variation \"{s}\": expected a number or \"all\"")),
+            v => {
+                v.parse().map(Variations::One).map_err(|_| format!("--variation \"{s}\": expected a number or \"all\""))
+            }
         }
     }
 
@@ -251,7 +253,10 @@ pub fn run_batch(
         render: false,
         image_size: options.image_size,
         max_steps: Some(options.max_keyframes),
-        world: WorldConfig { ignore_collisions_skips_table: options.ignore_collisions_skips_table, ..Default::default() },
+        world: WorldConfig {
+            ignore_collisions_skips_table: options.ignore_collisions_skips_table,
+            ..Default::default()
+        },
         stop_at_success: true,
     };
     let workers = options.jobs.max(1).min(jobs.len().max(1));
@@ -286,10 +291,9 @@ pub fn run_batch(
                             }
                             e
                         }
-                        None => env.insert(Env::new(
-                            task.clone(),
-                            EnvConfig { render: p.needs_images(), ..config.clone() },
-                        )),
+                        None => {
+                            env.insert(Env::new(task.clone(), EnvConfig { render: p.needs_images(), ..config.clone() }))
+                        }
                     };
                     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                         run_episode(env, job.index, job.seed, job.variation, p.as_mut())
