@@ -94,6 +94,8 @@ impl Policy for RandomPolicy {
 /// motion). Its success rate bounds what any keyframe policy trained on such demos can reach.
 pub struct ReplayPolicy {
     dir: PathBuf,
+    /// The demo files under `dir`, listed at the first reset.
+    files: Option<Vec<PathBuf>>,
     actions: Result<Vec<Action>, String>,
     next: usize,
 }
@@ -101,24 +103,32 @@ pub struct ReplayPolicy {
 impl ReplayPolicy {
     /// Demos under `dir` (recorded with `kt demos --split test` for evaluation seeds).
     pub fn new(dir: impl Into<PathBuf>) -> Self {
-        Self { dir: dir.into(), actions: Err("reset was not called".into()), next: 0 }
+        Self { dir: dir.into(), files: None, actions: Err("reset was not called".into()), next: 0 }
     }
 
-    fn load(&self, task: &str, seed: u64, variation: usize) -> Result<Vec<Action>, String> {
-        let files = SampleStream::files(&self.dir).map_err(|e| e.to_string())?;
+    fn load(&mut self, task: &str, seed: u64, variation: usize) -> Result<Vec<Action>, String> {
+        if self.files.is_none() {
+            self.files = Some(SampleStream::files(&self.dir).map_err(|e| e.to_string())?);
+        }
         let suffix = format!("_seed_{seed}.mcap");
-        let mut candidates =
-            files.iter().filter(|f| f.file_name().is_some_and(|n| n.to_string_lossy().ends_with(&suffix)));
-        let episode = candidates
-            .find_map(|f| {
-                read_episode(f).ok().filter(|e| {
-                    e.task() == Some(task) && e.seed() == Some(seed) && e.variation().unwrap_or(0) == variation
-                })
-            })
-            .ok_or_else(|| {
-                format!("no demo of {task}, seed {seed}, variation {variation} under {}", self.dir.display())
-            })?;
-        Ok(keyframe_actions(&episode))
+        let mut unreadable = Vec::new();
+        for f in self.files.iter().flatten() {
+            if !f.file_name().is_some_and(|n| n.to_string_lossy().ends_with(&suffix)) {
+                continue;
+            }
+            match read_episode(f) {
+                Ok(e) if e.task() == Some(task) && e.seed() == Some(seed) && e.variation().unwrap_or(0) == variation => {
+                    return Ok(keyframe_actions(&e));
+                }
+                Ok(_) => {}
+                Err(e) => unreadable.push(e.to_string()),
+            }
+        }
+        let mut why = format!("no demo of {task}, seed {seed}, variation {variation} under {}", self.dir.display());
+        if !unreadable.is_empty() {
+            why += &format!(" ({})", unreadable.join("; "));
+        }
+        Err(why)
     }
 }
 
