@@ -117,7 +117,9 @@ impl ReplayPolicy {
                 continue;
             }
             match read_episode(f) {
-                Ok(e) if e.task() == Some(task) && e.seed() == Some(seed) && e.variation().unwrap_or(0) == variation => {
+                Ok(e)
+                    if e.task() == Some(task) && e.seed() == Some(seed) && e.variation().unwrap_or(0) == variation =>
+                {
                     return Ok(keyframe_actions(&e));
                 }
                 Ok(_) => {}
