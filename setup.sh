@@ -11,9 +11,10 @@ if command -v apt-get >/dev/null 2>&1; then
 else
   echo "setup.sh: no apt-get; install Mesa's Vulkan driver (lavapipe) with your package manager" >&2
 fi
-# The reference Python MCAP reader, which the test suite cross-checks demo files against.
+# The reference Python MCAP reader and a standard URDF parser (yourdfpy), which the test
+# suite cross-checks demo files and scene URDFs against.
 if command -v python3 >/dev/null 2>&1; then
-  python3 -m pip install --quiet --disable-pip-version-check mcap==1.6.0 2>&1 | grep -v "Running pip as the 'root' user" || true
+  python3 -m pip install --quiet --disable-pip-version-check mcap==1.6.0 yourdfpy==0.0.60 2>&1 | grep -v "Running pip as the 'root' user" || true
 fi
 command -v cargo >/dev/null || { echo "setup.sh: install a Rust toolchain (https://rustup.rs) first" >&2; exit 1; }
 cargo build --release

@@ -243,7 +243,7 @@ fn other_bad_input_is_reported_not_panicked() {
         ),
         (
             r#"<robot name="r"><link name="a"><visual><geometry><box size="1 -1 1"/></geometry></visual></link></robot>"#,
-            "box size must be positive",
+            "-1 is not a finite number > 0",
         ),
         (
             r#"<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="fixed"><parent link="a"/><child link="b"/><mimic joint="nope"/></joint></robot>"#,

@@ -29,6 +29,7 @@ pub mod task;
 pub mod trajectory;
 pub mod ur5_ik;
 pub mod urdf;
+pub mod urdf_check;
 pub mod voxel;
 pub mod world;
 

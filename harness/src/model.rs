@@ -180,7 +180,12 @@ impl RobotModel {
                 return i;
             }
         }
-        (0..self.links.len()).max_by_key(|&l| (self.ancestors(l).len(), usize::MAX - l)).unwrap_or(self.root)
+        // Depths in one pass over the parent-first joints, so a long chain costs linear time.
+        let mut depth = vec![0usize; self.links.len()];
+        for joint in &self.joints {
+            depth[joint.child] = depth[joint.parent] + 1;
+        }
+        (0..self.links.len()).max_by_key(|&l| (depth[l], usize::MAX - l)).unwrap_or(self.root)
     }
 
     /// Grafts `other` onto `parent_link` through a fixed joint at `origin`.

@@ -34,8 +34,7 @@ pub struct PropModel {
 impl PropModel {
     pub fn load(path: &Path) -> Result<Self, LoadError> {
         let model = crate::urdf::load_urdf(path, &Default::default())?;
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| LoadError::new(path, "", format!("cannot read the file: {e}")))?;
+        let text = crate::urdf_check::read_urdf_text(path)?;
         let doc =
             roxmltree::Document::parse(&text).map_err(|e| LoadError::new(path, "", format!("malformed XML: {e}")))?;
         let mut springs = HashMap::new();

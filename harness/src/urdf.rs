@@ -32,98 +32,16 @@ impl LoadOptions {
 const DEFAULT_RGBA: [f32; 4] = [0.7, 0.7, 0.7, 1.0];
 
 pub fn load_urdf(path: &Path, options: &LoadOptions) -> Result<RobotModel, LoadError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| LoadError::new(path, "", format!("cannot read the file: {e}")))?;
+    let text = crate::urdf_check::read_urdf_text(path)?;
     load_urdf_str(&text, path, options)
 }
 
 /// Parses URDF text; `path` names the file in errors and anchors relative mesh paths.
 pub fn load_urdf_str(text: &str, path: &Path, options: &LoadOptions) -> Result<RobotModel, LoadError> {
-    validate_xml(text, path)?;
+    crate::urdf_check::check_document(text, path)?;
     let robot =
         urdf_rs::read_from_string(text).map_err(|e| LoadError::new(path, "robot", format!("invalid URDF: {e}")))?;
     build_model(&robot, path, options)
-}
-
-fn validate_xml(text: &str, path: &Path) -> Result<(), LoadError> {
-    let doc = roxmltree::Document::parse(text).map_err(|e| LoadError::new(path, "", format!("malformed XML: {e}")))?;
-    let root = doc.root_element();
-    let at = |n: roxmltree::Node| {
-        let pos = doc.text_pos_at(n.range().start);
-        format!("line {}", pos.row)
-    };
-    if root.tag_name().name() != "robot" {
-        return Err(LoadError::new(
-            path,
-            at(root),
-            format!("the root element is <{}>, expected <robot>", root.tag_name().name()),
-        ));
-    }
-    let mut links = HashMap::new();
-    for link in root.children().filter(|n| n.has_tag_name("link")) {
-        let name = link
-            .attribute("name")
-            .ok_or_else(|| LoadError::new(path, format!("<link> at {}", at(link)), "has no name"))?;
-        if links.insert(name, link).is_some() {
-            return Err(LoadError::new(path, format!("link \"{name}\" at {}", at(link)), "is defined twice"));
-        }
-        for geometry in link.descendants().filter(|n| n.has_tag_name("geometry")) {
-            for shape in geometry.children().filter(|n| n.is_element()) {
-                let kind = shape.tag_name().name();
-                if !matches!(kind, "box" | "cylinder" | "sphere" | "capsule" | "mesh") {
-                    return Err(LoadError::new(
-                        path,
-                        format!("link \"{name}\" at {}", at(shape)),
-                        format!("unsupported geometry <{kind}> (supported: box, cylinder, sphere, capsule, mesh)"),
-                    ));
-                }
-            }
-        }
-    }
-    let mut joint_names = HashMap::new();
-    for joint in root.children().filter(|n| n.has_tag_name("joint")) {
-        let name = joint
-            .attribute("name")
-            .ok_or_else(|| LoadError::new(path, format!("<joint> at {}", at(joint)), "has no name"))?;
-        let element = format!("joint \"{name}\" at {}", at(joint));
-        if joint_names.insert(name, ()).is_some() {
-            return Err(LoadError::new(path, element, "is defined twice"));
-        }
-        match joint.attribute("type") {
-            Some("fixed" | "revolute" | "continuous" | "prismatic") => {}
-            Some(t @ ("floating" | "planar" | "spherical")) => {
-                return Err(LoadError::new(
-                    path,
-                    element,
-                    format!("joint type \"{t}\" is not supported (supported: fixed, revolute, continuous, prismatic)"),
-                ))
-            }
-            Some(t) => {
-                return Err(LoadError::new(
-                    path,
-                    element,
-                    format!("unknown joint type \"{t}\" (supported: fixed, revolute, continuous, prismatic)"),
-                ))
-            }
-            None => return Err(LoadError::new(path, element, "has no type")),
-        }
-        for role in ["parent", "child"] {
-            let node = joint.children().find(|n| n.has_tag_name(role));
-            let link = node.and_then(|n| n.attribute("link"));
-            match link {
-                None => return Err(LoadError::new(path, element, format!("has no <{role} link=...>"))),
-                Some(l) if !links.contains_key(l) => {
-                    return Err(LoadError::new(path, element, format!("{role} link \"{l}\" is not defined")))
-                }
-                _ => {}
-            }
-        }
-        let movable = !matches!(joint.attribute("type"), Some("fixed") | Some("continuous"));
-        if movable && !joint.children().any(|n| n.has_tag_name("limit")) {
-            return Err(LoadError::new(path, element, "a revolute or prismatic joint needs a <limit>"));
-        }
-    }
-    Ok(())
 }
 
 fn pose_of(p: &urdf_rs::Pose) -> DPose3 {
@@ -161,15 +79,18 @@ fn build_model(robot: &urdf_rs::Robot, path: &Path, options: &LoadOptions) -> Re
         }
     };
 
-    // Parent-first order, by walking down from the root.
+    // Parent-first order, by walking down from the root (each link's child joints listed once,
+    // so a long chain costs linear time).
+    let mut child_joints: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
+    for (j, joint) in robot.joints.iter().enumerate() {
+        child_joints[index[joint.parent.link.as_str()]].push(j);
+    }
     let mut order = Vec::with_capacity(robot.joints.len());
     let mut frontier = vec![root];
     while let Some(l) = frontier.pop() {
-        for (j, joint) in robot.joints.iter().enumerate() {
-            if index[joint.parent.link.as_str()] == l {
-                order.push(j);
-                frontier.push(index[joint.child.link.as_str()]);
-            }
+        for &j in &child_joints[l] {
+            order.push(j);
+            frontier.push(index[robot.joints[j].child.link.as_str()]);
         }
     }
     if order.len() != robot.joints.len() {
@@ -191,11 +112,21 @@ fn build_model(robot: &urdf_rs::Robot, path: &Path, options: &LoadOptions) -> Re
             });
             visuals.push(Visual { origin: pose_of(&v.origin), geometry, rgba: color.unwrap_or(DEFAULT_RGBA) });
         }
+        let visuals = merge_capsules(visuals, |v| (v.origin, &v.geometry, v.rgba), |v, origin, geometry| Visual {
+            origin,
+            geometry,
+            rgba: v.rgba,
+        });
         let mut collisions = Vec::new();
         for c in &link.collision {
             let geometry = convert_geometry(&c.geometry, path, base_dir, options, &element)?;
             collisions.push(Collision { origin: pose_of(&c.origin), geometry });
         }
+        let collisions = merge_capsules(
+            collisions,
+            |c| (c.origin, &c.geometry, [0.0; 4]),
+            |_, origin, geometry| Collision { origin, geometry },
+        );
         links.push(Link {
             name: link.name.clone(),
             parent_joint: parent_of[l].map(|j| new_index[&j]),
@@ -270,6 +201,55 @@ fn build_model(robot: &urdf_rs::Robot, path: &Path, options: &LoadOptions) -> Re
         }
     }
     Ok(RobotModel { name: robot.name.clone(), source: path.to_path_buf(), links, joints, root })
+}
+
+/// Standard URDF has no capsule, so a capsule is written as a cylinder with a sphere of the
+/// same radius on each end. Such a triple (same link, same colour) is the capsule, and
+/// becomes one again: the collision checker then tests one shape instead of three, and the
+/// geometry is exactly what the file describes.
+fn merge_capsules<T>(
+    parts: Vec<T>,
+    view: impl Fn(&T) -> (DPose3, &Geometry, [f32; 4]),
+    make: impl Fn(&T, DPose3, Geometry) -> T,
+) -> Vec<T> {
+    let mut used = vec![false; parts.len()];
+    let mut replaced: HashMap<usize, T> = HashMap::new();
+    for (i, part) in parts.iter().enumerate() {
+        let (origin, geometry, color) = view(part);
+        let Geometry::Cylinder { radius, half_length } = *geometry else { continue };
+        if used[i] {
+            continue;
+        }
+        let mut ends: Vec<usize> = Vec::new();
+        for sign in [1.0, -1.0] {
+            let end = origin.transform_point(DVec3::new(0.0, 0.0, sign * half_length));
+            let found = (0..parts.len()).find(|&k| {
+                let (o, g, c) = view(&parts[k]);
+                !used[k]
+                    && k != i
+                    && !ends.contains(&k)
+                    && c == color
+                    && matches!(*g, Geometry::Sphere { radius: r } if (r - radius).abs() <= 1e-9)
+                    && o.translation.distance(end) <= 1e-6
+            });
+            ends.extend(found);
+        }
+        if ends.len() == 2 {
+            for k in ends.iter().copied().chain([i]) {
+                used[k] = true;
+            }
+            replaced.insert(i, make(part, origin, Geometry::Capsule { radius, half_length }));
+        }
+    }
+    let mut out = Vec::with_capacity(parts.len());
+    for (i, part) in parts.into_iter().enumerate() {
+        if let Some(capsule) = replaced.remove(&i) {
+            out.push(capsule);
+        } else if !used[i] {
+            out.push(part);
+        }
+    }
+    out
 }
 
 fn rgba(c: &[f64; 4]) -> [f32; 4] {
@@ -368,20 +348,73 @@ fn load_mesh(file: &Path, scale: [f64; 3], path: &Path, element: &str) -> Result
             format!("mesh {} has an unsupported format (supported: .stl, .obj, .dae)", file.display()),
         ));
     }
-    let scene = mesh_loader::Loader::default()
-        .load(file)
-        .map_err(|e| LoadError::new(path, element, format!("cannot load mesh {}: {e}", file.display())))?;
+    let fail = |problem: String| LoadError::new(path, element, format!("mesh {}: {problem}", file.display()));
+    let bytes = crate::urdf_check::read_bounded(file, MAX_MESH_BYTES).map_err(|e| fail(e.problem))?;
+    if ext == "stl" {
+        check_stl_size(&bytes).map_err(fail)?;
+    }
+    // mesh-loader reports the malformed files it foresaw as errors; a panic on one it did not
+    // must not take the program down.
+    let loaded = std::panic::catch_unwind(|| mesh_loader::Loader::default().load_from_slice(&bytes, file));
+    let scene = match loaded {
+        Ok(Ok(scene)) => scene,
+        Ok(Err(e)) => return Err(fail(format!("cannot load: {e}"))),
+        Err(_) => return Err(fail("the mesh parser failed on this file".into())),
+    };
     let mut vertices = Vec::new();
     let mut triangles = Vec::new();
     for mesh in &scene.meshes {
-        let base = vertices.len() as u32;
+        let base = vertices.len();
+        if let Some(bad) = mesh.vertices.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
+            return Err(fail(format!("vertex {bad} has a non-finite coordinate {:?}", mesh.vertices[bad])));
+        }
+        if base + mesh.vertices.len() > MAX_MESH_TRIANGLES * 3 {
+            return Err(fail(format!("more than {} vertices", MAX_MESH_TRIANGLES * 3)));
+        }
         vertices.extend(mesh.vertices.iter().map(|v| {
             [(v[0] as f64 * scale[0]) as f32, (v[1] as f64 * scale[1]) as f32, (v[2] as f64 * scale[2]) as f32]
         }));
-        triangles.extend(mesh.faces.iter().map(|f| [f[0] + base, f[1] + base, f[2] + base]));
+        for f in &mesh.faces {
+            if let Some(&i) = f.iter().find(|&&i| i as usize >= mesh.vertices.len()) {
+                return Err(fail(format!("a face names vertex {i}, but the mesh has {}", mesh.vertices.len())));
+            }
+            triangles.push(f.map(|i| i + base as u32));
+        }
+        if triangles.len() > MAX_MESH_TRIANGLES {
+            return Err(fail(format!("more than {MAX_MESH_TRIANGLES} triangles")));
+        }
     }
     if triangles.is_empty() {
-        return Err(LoadError::new(path, element, format!("mesh {} has no triangles", file.display())));
+        return Err(fail("has no triangles".into()));
     }
     Ok(Geometry::Mesh { vertices, triangles })
+}
+
+/// Largest mesh file read (256 MiB), and most triangles kept (5 million, about a 256 MB
+/// binary STL): link meshes are a few thousand triangles, and the collision checker works on
+/// their convex hulls.
+pub const MAX_MESH_BYTES: u64 = 256 << 20;
+pub const MAX_MESH_TRIANGLES: usize = 5_000_000;
+
+/// A binary STL states its triangle count; it must match the file's length, or the file is
+/// truncated or corrupt (mesh-loader silently reads whatever is there). Text STLs begin with
+/// `solid` and meet no such rule.
+fn check_stl_size(bytes: &[u8]) -> Result<(), String> {
+    let text = bytes.starts_with(b"solid");
+    if bytes.len() >= 84 {
+        let claimed = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
+        if 84 + 50 * claimed == bytes.len() as u64 || text {
+            return Ok(());
+        }
+        return Err(format!(
+            "binary STL header claims {claimed} triangles ({} bytes), but the file has {} bytes: truncated or corrupt",
+            84 + 50 * claimed,
+            bytes.len()
+        ));
+    }
+    if text {
+        Ok(())
+    } else {
+        Err(format!("{} bytes: too short for a binary STL, and not a text STL", bytes.len()))
+    }
 }

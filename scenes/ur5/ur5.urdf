@@ -24,15 +24,23 @@
     <inertial><mass value="3.7"/><inertia ixx="0.0103" ixy="0" ixz="0" iyy="0.0103" iyz="0" izz="0.0067"/></inertial>
   </link>
   <link name="upper_arm_link">
-    <visual><origin xyz="0 0 0.2125"/><geometry><capsule radius="0.054" length="0.425"/></geometry><material name="ur_grey"/></visual>
+    <visual><origin xyz="0 0 0.2125"/><geometry><cylinder radius="0.054" length="0.425"/></geometry><material name="ur_grey"/></visual>
+    <visual><origin xyz="0 0 0.425"/><geometry><sphere radius="0.054"/></geometry><material name="ur_grey"/></visual>
+    <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.054"/></geometry><material name="ur_grey"/></visual>
     <visual><origin xyz="0 -0.06 0.425" rpy="1.5707963267948966 0 0"/><geometry><cylinder radius="0.05" length="0.12"/></geometry><material name="ur_blue"/></visual>
-    <collision><origin xyz="0 0 0.2125"/><geometry><capsule radius="0.054" length="0.425"/></geometry></collision>
+    <collision><origin xyz="0 0 0.2125"/><geometry><cylinder radius="0.054" length="0.425"/></geometry></collision>
+    <collision><origin xyz="0 0 0.425"/><geometry><sphere radius="0.054"/></geometry></collision>
+    <collision><origin xyz="0 0 0"/><geometry><sphere radius="0.054"/></geometry></collision>
     <collision><origin xyz="0 -0.06 0.425" rpy="1.5707963267948966 0 0"/><geometry><cylinder radius="0.05" length="0.12"/></geometry></collision>
     <inertial><origin xyz="0 0 0.28"/><mass value="8.393"/><inertia ixx="0.2269" ixy="0" ixz="0" iyy="0.2269" iyz="0" izz="0.0151"/></inertial>
   </link>
   <link name="forearm_link">
-    <visual><origin xyz="0 0 0.196125"/><geometry><capsule radius="0.043" length="0.39225"/></geometry><material name="ur_grey"/></visual>
-    <collision><origin xyz="0 0 0.196125"/><geometry><capsule radius="0.043" length="0.39225"/></geometry></collision>
+    <visual><origin xyz="0 0 0.196125"/><geometry><cylinder radius="0.043" length="0.39225"/></geometry><material name="ur_grey"/></visual>
+    <visual><origin xyz="0 0 0.39225"/><geometry><sphere radius="0.043"/></geometry><material name="ur_grey"/></visual>
+    <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.043"/></geometry><material name="ur_grey"/></visual>
+    <collision><origin xyz="0 0 0.196125"/><geometry><cylinder radius="0.043" length="0.39225"/></geometry></collision>
+    <collision><origin xyz="0 0 0.39225"/><geometry><sphere radius="0.043"/></geometry></collision>
+    <collision><origin xyz="0 0 0"/><geometry><sphere radius="0.043"/></geometry></collision>
     <inertial><origin xyz="0 0 0.25"/><mass value="2.275"/><inertia ixx="0.0494" ixy="0" ixz="0" iyy="0.0494" iyz="0" izz="0.004095"/></inertial>
   </link>
   <link name="wrist_1_link">
