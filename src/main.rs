@@ -96,16 +96,23 @@ enum Command {
         /// A preset (cpu-small, paper) or a config JSON file.
         #[arg(long, default_value = "cpu-small")]
         config: String,
+        /// Total Adam steps; with --resume, the run goes on until the checkpoint reaches it.
         #[arg(long, default_value_t = 500)]
         steps: usize,
         /// Checkpoint folder (written every 100 steps and at the end).
         #[arg(long)]
         out: PathBuf,
-        /// Continue from the checkpoint in --out.
+        /// Continue from the checkpoint in --out: the same batches and augmentations as a run
+        /// that never stopped.
         #[arg(long)]
         resume: bool,
+        /// Seed of the weights and of every step's batch (a resumed run keeps its own).
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Go on past demo files that cannot be read or were recorded for another task or
+        /// split, reporting each, instead of stopping at the first.
+        #[arg(long)]
+        skip_bad: bool,
     },
     /// Evaluate a policy on test episodes and write result tables and plots.
     Eval {
@@ -290,8 +297,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Bench { what: BenchWhat::Policy { config, timings, repeats } } => {
             bench_policy(&config, timings, repeats.max(1))
         }
-        Command::Train { task, demos, config, steps, out, resume, seed } => {
-            train(&task, &demos, &config, steps, &out, resume, seed)
+        Command::Train { task, demos, config, steps, out, resume, seed, skip_bad } => {
+            train(&task, &demos, &config, TrainRun { steps, out: &out, resume, seed, skip_bad })
         }
         Command::Bench { what: BenchWhat::World { plans } } => {
             let rows = harness::bench::world_benchmarks(plans.max(1), &mut |stage| eprintln!("running: {stage}"))?;
@@ -619,6 +626,9 @@ fn demos(
     use harness::demo::{record_episode, write_mcap, DemoConfig, Split};
     use rayon::prelude::*;
     let task = tasks::by_name(name)?;
+    if episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
     let split = Split::parse(split).with_context(|| format!("--split must be train or test, not \"{split}\""))?;
     if dense_every == 0 || size == 0 {
         bail!("--dense-every and --size must be positive");
@@ -705,81 +715,84 @@ fn demos(
 }
 
 fn policy_config(name: &str) -> Result<policy::KeyframeTransporterConfig> {
-    use burn::config::Config;
     if let Some(c) = policy::KeyframeTransporterConfig::preset(name) {
         return Ok(c);
     }
     let path = std::path::Path::new(name);
     if path.is_file() {
-        let c =
-            policy::KeyframeTransporterConfig::load(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        c.validate().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        return Ok(c);
+        return policy::KeyframeTransporterConfig::from_json_file(path).map_err(anyhow::Error::msg);
     }
     bail!("unknown config \"{name}\": use cpu-small, paper, or a config JSON file")
 }
 
-fn train(
-    task: &str,
-    demos: &std::path::Path,
-    config: &str,
+/// How one `kt train` run goes.
+struct TrainRun<'a> {
     steps: usize,
-    out: &std::path::Path,
+    out: &'a std::path::Path,
     resume: bool,
     seed: u64,
-) -> Result<ExitCode> {
-    use rand::{Rng, SeedableRng};
+    skip_bad: bool,
+}
+
+fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Result<ExitCode> {
     tasks::by_name(task)?;
     let cfg = policy_config(config)?;
-    let mut t = if resume && out.join("config.json").exists() {
+    let out = run.out;
+    let mut t = if run.resume && out.join("config.json").exists() {
         let t = policy::Transporter::load(out, Some(&cfg))?;
-        println!("resuming {} at step {}", out.display(), t.step);
+        if t.task.as_deref().is_some_and(|t| t != task) {
+            bail!("{}: the checkpoint was trained for task {}, not {task}", out.display(), t.task.unwrap_or_default());
+        }
+        if t.seed != run.seed {
+            bail!("{}: the checkpoint was trained with --seed {}; resume it with the same seed", out.display(), t.seed);
+        }
+        println!("resuming {} at step {} of {}", out.display(), t.step, run.steps);
         t
     } else {
-        policy::Transporter::new(cfg.clone(), seed).map_err(|e| anyhow::anyhow!("config {config}: {e}"))?
+        policy::Transporter::new(cfg.clone(), run.seed).map_err(|e| anyhow::anyhow!("config {config}: {e}"))?
     };
+    t.task = Some(task.to_string());
     let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
+    let expected = harness::demo::Expected { task: Some(task.to_string()), split: Some(harness::demo::Split::Train) };
     let mut samples = Vec::new();
-    let mut skipped = 0;
-    for s in harness::demo::SampleStream::open(&dir)? {
-        let s = s?;
+    let (mut outside, mut bad_files) = (0, 0);
+    for s in harness::demo::SampleStream::open_expecting(&dir, expected)? {
+        let s = match s {
+            Ok(s) => s,
+            Err(e) if run.skip_bad => {
+                eprintln!("skipped: {e}");
+                bad_files += 1;
+                continue;
+            }
+            Err(e) => bail!("{e}\n(pass --skip-bad to train on the other files)"),
+        };
         match policy::data::from_demo(&t, &s) {
             Some(x) => samples.push(x),
-            None => skipped += 1,
+            None => outside += 1,
         }
     }
     if samples.is_empty() {
         bail!("{}: no training samples (record demos with kt demos --task {task} --out ...)", dir.display());
     }
     println!(
-        "{task}: {} samples from {} ({} keyframes outside the scene bounds skipped), config {config}",
+        "{task}: {} samples from {} ({outside} keyframes outside the scene bounds skipped, {bad_files} bad files skipped), config {config}",
         samples.len(),
         dir.display(),
-        skipped
     );
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ t.step as u64);
-    let bar = indicatif::ProgressBar::new(steps as u64);
+    if t.step >= run.steps {
+        println!("{} is already at step {} (--steps {}): nothing to do", out.display(), t.step, run.steps);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let bar = indicatif::ProgressBar::new(run.steps as u64);
+    bar.set_position(t.step as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("[{bar:30}] {pos}/{len} steps {elapsed_precise} eta {eta} {msg}")
             .expect("a valid template")
             .progress_chars("=> "),
     );
-    let origin = harness::voxel::SCENE_MIN.map(|v| v as f64);
     let start = Instant::now();
     let first = t.step;
-    let mut last = None;
-    while t.step < first + steps {
-        let batch: Vec<policy::TrainSample> = (0..t.config.batch_size)
-            .map(|_| {
-                let s = &samples[rng.random_range(0..samples.len())];
-                if t.config.augment {
-                    t.augment(s, origin, &mut rng)
-                } else {
-                    s.clone()
-                }
-            })
-            .collect();
-        let stats = t.train_step(&batch);
+    let last = policy::fit::fit(&mut t, &samples, run.steps, 100, out, |stats| {
         let acc: Vec<String> = stats.level_accuracy.iter().map(|a| format!("{a:.2}")).collect();
         bar.set_message(format!(
             "loss {:.3}, level acc [{}], open {:.2}, collide {:.2}",
@@ -789,13 +802,9 @@ fn train(
             stats.collide_accuracy
         ));
         bar.inc(1);
-        if t.step % 100 == 0 {
-            t.save(out)?;
-        }
-        last = Some(stats);
-    }
+    });
     bar.finish_and_clear();
-    t.save(out)?;
+    let last = last.map_err(anyhow::Error::msg)?;
     if let Some(s) = last {
         println!(
             "step {}: loss {:.4}, level accuracy {:?}, open {:.2}, collide {:.2}",
@@ -922,6 +931,14 @@ fn eval(
     } else {
         task_names.iter().map(|n| tasks::by_name(n)).collect::<Result<_, _>>()?
     };
+    for (i, name) in task_names.iter().enumerate() {
+        if task_names[..i].contains(name) {
+            bail!("--task names {name} twice; each task runs once per episode seed");
+        }
+    }
+    if episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
     let shard = match shard {
         Some(s) => Some(Shard::parse(&s).map_err(anyhow::Error::msg)?),
         None => Shard::from_env(shards).map_err(anyhow::Error::msg)?,
@@ -945,6 +962,13 @@ fn eval(
             let dir = if root.join(t.name()).join("config.json").exists() { root.join(t.name()) } else { root.clone() };
             // Loaded once here so a bad checkpoint is reported before any episode runs.
             let tr = policy::Transporter::load(&dir, None)?;
+            if let Some(trained) = tr.task.as_deref().filter(|&trained| trained != t.name()) {
+                bail!(
+                    "{}: the checkpoint was trained for task {trained}, not {} (give a folder holding one checkpoint per task, DIR/TASK/)",
+                    dir.display(),
+                    t.name()
+                );
+            }
             let config = serde_json::to_value(&tr.config).unwrap_or_default();
             let name = format!("transporter:{ckpt}");
             let label = name.clone();

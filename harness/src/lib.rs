@@ -10,6 +10,7 @@ pub mod env;
 pub mod error;
 pub mod eval;
 pub mod execute;
+pub mod files;
 pub mod geometry;
 pub mod gripper;
 pub mod image_io;

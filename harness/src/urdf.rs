@@ -349,7 +349,7 @@ fn load_mesh(file: &Path, scale: [f64; 3], path: &Path, element: &str) -> Result
         ));
     }
     let fail = |problem: String| LoadError::new(path, element, format!("mesh {}: {problem}", file.display()));
-    let bytes = crate::urdf_check::read_bounded(file, MAX_MESH_BYTES).map_err(|e| fail(e.problem))?;
+    let bytes = crate::files::read_bounded(file, MAX_MESH_BYTES).map_err(|e| fail(e.problem))?;
     if ext == "stl" {
         check_stl_size(&bytes).map_err(fail)?;
     }

@@ -7,7 +7,6 @@
 
 use crate::error::LoadError;
 use std::collections::HashMap;
-use std::io::Read;
 use std::path::Path;
 
 /// Largest URDF file read (64 MiB): a generous bound over real robots (a UR5 is 10 KB), and
@@ -18,22 +17,9 @@ pub const MAX_URDF_BYTES: u64 = 64 << 20;
 /// vendor extensions add a few. Deeper files are refused before a recursive parser sees them.
 pub const MAX_NESTING: usize = 32;
 
-/// Reads at most `limit` bytes of a file as UTF-8 text, naming the file in every error.
-pub fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, LoadError> {
-    let file = std::fs::File::open(path).map_err(|e| LoadError::new(path, "", format!("cannot read the file: {e}")))?;
-    let mut bytes = Vec::new();
-    file.take(limit + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| LoadError::new(path, "", format!("cannot read the file: {e}")))?;
-    if bytes.len() as u64 > limit {
-        return Err(LoadError::new(path, "", format!("the file is larger than the {} MiB limit", limit >> 20)));
-    }
-    Ok(bytes)
-}
-
 /// Reads a URDF file as text: bounded in size, refusing bytes that are not UTF-8.
 pub fn read_urdf_text(path: &Path) -> Result<String, LoadError> {
-    let bytes = read_bounded(path, MAX_URDF_BYTES)?;
+    let bytes = crate::files::read_bounded(path, MAX_URDF_BYTES)?;
     String::from_utf8(bytes).map_err(|e| {
         LoadError::new(path, "", format!("the file is not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()))
     })

@@ -82,13 +82,34 @@ impl KeyframeTransporterConfig {
         self.workspace / self.translation_res(level) as f64
     }
 
+    /// Checks every size and rate before anything is allocated for them; the error names the
+    /// key. The bounds keep a config inside what one machine can hold: the paper's config is
+    /// 96 cells, a 33 crop and 36,864 finest rotations, and each bound leaves room above it.
     pub fn validate(&self) -> Result<(), String> {
-        if self.levels == 0 {
-            return Err("levels must be at least 1".into());
+        let within = |key: &str, v: usize, lo: usize, hi: usize| {
+            if (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("{key} is {v}; it must be between {lo} and {hi}"))
+            }
+        };
+        let finite = |key: &str, v: f64, lo: f64, hi: f64, open_low: bool| {
+            if v.is_finite() && (if open_low { v > lo } else { v >= lo }) && v <= hi {
+                Ok(())
+            } else {
+                let bracket = if open_low { "(" } else { "[" };
+                Err(format!("{key} is {v}; it must be a number in {bracket}{lo}, {hi}]"))
+            }
+        };
+        within("levels", self.levels, 1, MAX_LEVELS)?;
+        within("unet_channels (stages)", self.unet_channels.len(), 1, 6)?;
+        for (i, &c) in self.unet_channels.iter().enumerate() {
+            within(&format!("unet_channels[{i}]"), c, 1, 1024)?;
         }
         if self.levels > self.unet_channels.len() + 1 {
             return Err(format!("{} levels need at least {} U-Net stages", self.levels, self.levels - 1));
         }
+        within("scene_res", self.scene_res, 1, MAX_SCENE_RES)?;
         let stride = 1usize << (self.unet_channels.len() - 1);
         if self.scene_res % stride != 0 {
             return Err(format!(
@@ -96,12 +117,125 @@ impl KeyframeTransporterConfig {
                 self.scene_res
             ));
         }
+        let coarse = 1usize << (self.levels - 1);
+        if self.scene_res % coarse != 0 {
+            return Err(format!(
+                "scene_res {} must be a multiple of {coarse}, so each of the {} levels halves it exactly",
+                self.scene_res, self.levels
+            ));
+        }
+        within("crop_res", self.crop_res, 1, MAX_CROP_RES.min(self.scene_res.max(1)))?;
         if self.crop_res % 2 == 0 {
             return Err(format!("crop_res {} must be odd", self.crop_res));
         }
-        if self.features == 0 || self.in_channels == 0 {
-            return Err("features and in_channels must be positive".into());
+        let finest = self.rotation_recursion as usize + self.levels - 1;
+        if finest > MAX_ROTATION_RECURSION {
+            return Err(format!(
+                "rotation_recursion {} with {} levels gives recursion {finest} at the finest level ({} rotations); at most {MAX_ROTATION_RECURSION} ({} rotations)",
+                self.rotation_recursion,
+                self.levels,
+                72u64.saturating_mul(8u64.saturating_pow(finest as u32)),
+                72 * 8usize.pow(MAX_ROTATION_RECURSION as u32)
+            ));
         }
+        within("features", self.features, 1, 1024)?;
+        if self.in_channels != harness::voxel::CHANNELS {
+            return Err(format!(
+                "in_channels is {}; the voxel grids have {} channels",
+                self.in_channels,
+                harness::voxel::CHANNELS
+            ));
+        }
+        within("head_hidden", self.head_hidden, 1, 65536)?;
+        within("batch_size", self.batch_size, 1, 4096)?;
+        finite("workspace", self.workspace, 0.0, 100.0, true)?;
+        finite("mask_weight", self.mask_weight, 0.0, 1e6, false)?;
+        finite("learning_rate", self.learning_rate, 0.0, 1.0, true)?;
         Ok(())
     }
+
+    /// Reads a config JSON file: unknown keys, a value of the wrong type, and values out of
+    /// range are refused with the file and the key named.
+    pub fn from_json_file(path: &std::path::Path) -> Result<Self, String> {
+        let at = |what: String| format!("{}: {what}", path.display());
+        let bytes = harness::files::read_limited(path, 1 << 20).map_err(|e| at(format!("cannot read: {e}")))?;
+        let value: serde_json::Value =
+            serde_json::from_slice(&bytes).map_err(|e| at(format!("not valid JSON: {e}")))?;
+        let object = value.as_object().ok_or_else(|| at("expected a JSON object of config keys".into()))?;
+        for (key, v) in object {
+            let Some((_, kind)) = KEYS.iter().find(|(k, _)| k == key) else {
+                let known: Vec<&str> = KEYS.iter().map(|(k, _)| *k).collect();
+                return Err(at(format!("unknown key \"{key}\" (known keys: {})", known.join(", "))));
+            };
+            let ok = match kind {
+                Kind::Count => v.as_u64().is_some(),
+                Kind::Number => v.as_f64().is_some(),
+                Kind::Flag => v.is_boolean(),
+                Kind::Counts => v.as_array().is_some_and(|a| a.iter().all(|x| x.as_u64().is_some())),
+            };
+            if !ok {
+                return Err(at(format!("key \"{key}\" is {v}; it must be {}", kind.says())));
+            }
+            if key == "rotation_recursion" && v.as_u64().is_some_and(|r| r > MAX_ROTATION_RECURSION as u64) {
+                return Err(at(format!("key \"{key}\" is {v}; it must be at most {MAX_ROTATION_RECURSION}")));
+            }
+        }
+        for (key, _) in KEYS.iter().filter(|(k, _)| REQUIRED.contains(k)) {
+            if !object.contains_key(*key) {
+                return Err(at(format!("missing key \"{key}\"")));
+            }
+        }
+        let config: Self = serde_json::from_value(value).map_err(|e| at(e.to_string()))?;
+        config.validate().map_err(at)?;
+        Ok(config)
+    }
 }
+
+/// Most coarse-to-fine levels.
+pub const MAX_LEVELS: usize = 4;
+/// Largest scene grid side: twice the paper's 96 (a 192^3 grid of 7 channels is 200 MB).
+pub const MAX_SCENE_RES: usize = 192;
+/// Largest in-hand crop side: twice the paper's 33, made odd.
+pub const MAX_CROP_RES: usize = 65;
+/// Deepest HEALPix SO(3) recursion at the finest level: 4 is 294,912 rotations, eight times
+/// the paper's 36,864.
+pub const MAX_ROTATION_RECURSION: usize = 4;
+
+enum Kind {
+    Count,
+    Number,
+    Flag,
+    Counts,
+}
+
+impl Kind {
+    fn says(&self) -> &'static str {
+        match self {
+            Kind::Count => "a whole number >= 0",
+            Kind::Number => "a number",
+            Kind::Flag => "true or false",
+            Kind::Counts => "a list of whole numbers",
+        }
+    }
+}
+
+/// Every key of the config file, and the type of its value.
+const KEYS: [(&str, Kind); 14] = [
+    ("levels", Kind::Count),
+    ("scene_res", Kind::Count),
+    ("workspace", Kind::Number),
+    ("crop_res", Kind::Count),
+    ("rotation_recursion", Kind::Count),
+    ("features", Kind::Count),
+    ("unet_channels", Kind::Counts),
+    ("in_channels", Kind::Count),
+    ("head_hidden", Kind::Count),
+    ("mask_weight", Kind::Number),
+    ("use_mask", Kind::Flag),
+    ("augment", Kind::Flag),
+    ("learning_rate", Kind::Number),
+    ("batch_size", Kind::Count),
+];
+
+/// Keys without a default.
+const REQUIRED: [&str; 6] = ["levels", "scene_res", "crop_res", "rotation_recursion", "features", "unet_channels"];

@@ -6,6 +6,7 @@ pub mod act;
 pub mod augment;
 pub mod config;
 pub mod data;
+pub mod fit;
 pub mod model;
 pub mod nets;
 pub mod sampling;

@@ -54,7 +54,13 @@ pub struct Transporter {
     pub geometry: Geometry,
     pub model: KeyframeTransporter,
     pub optimizer: ModuleOptimizer,
+    /// Adam steps taken so far.
     pub step: usize,
+    /// The seed of the weights and of every step's batch, kept so a resumed run goes on with
+    /// the same streams.
+    pub seed: u64,
+    /// The task whose demos trained it; evaluation on another task is refused.
+    pub task: Option<String>,
     pub device: Device,
 }
 
@@ -98,7 +104,7 @@ impl Transporter {
         device.seed(seed);
         let model = KeyframeTransporter::new(&config, &device);
         let geometry = Geometry::new(&config);
-        Ok(Self { optimizer: AdamConfig::new().init(), config, geometry, model, step: 0, device })
+        Ok(Self { optimizer: AdamConfig::new().init(), config, geometry, model, step: 0, seed, task: None, device })
     }
 
     fn inputs(&self, s: &TrainSample) -> (Tensor<4>, Tensor<4>) {
@@ -287,30 +293,50 @@ impl Transporter {
         Some(Label { levels, open, ignore_collisions })
     }
 
-    /// Saves `config.json`, `model.bpk`, `optimizer.bpk` and `state.json` into `dir`,
-    /// replacing any earlier checkpoint there only once all are written.
+    /// Saves `config.json`, `model.bpk`, `optimizer.bpk`, `state.json` and `checksums.json`
+    /// (SHA-256 of the other four) into `dir`, replacing any earlier checkpoint there only
+    /// once all are written. Weights that are not finite are refused, so a diverged run never
+    /// replaces its last good checkpoint.
     pub fn save(&self, dir: &Path) -> Result<(), CheckpointError> {
         let err = |what: &str, e: &dyn std::fmt::Display| {
             CheckpointError(format!("{}: cannot write {what}: {e}", dir.display()))
         };
+        if let Some(name) = first_non_finite_param(&self.model) {
+            return Err(CheckpointError(format!(
+                "{}: not saved: parameter {name} is not finite after step {} (the training diverged; lower learning_rate)",
+                dir.display(),
+                self.step
+            )));
+        }
         let tmp = dir.with_extension("partial");
         let _ = std::fs::remove_dir_all(&tmp);
         std::fs::create_dir_all(&tmp).map_err(|e| err("the folder", &e))?;
         self.config.save(tmp.join("config.json")).map_err(|e| err("config.json", &e))?;
         self.model.clone().save_file(tmp.join("model.bpk")).map_err(|e| err("model.bpk", &e))?;
         self.optimizer.save(tmp.join("optimizer.bpk")).map_err(|e| err("optimizer.bpk", &e))?;
-        std::fs::write(tmp.join("state.json"), serde_json::json!({ "step": self.step }).to_string())
-            .map_err(|e| err("state.json", &e))?;
+        let state = serde_json::json!({ "step": self.step, "seed": self.seed, "task": self.task });
+        std::fs::write(tmp.join("state.json"), state.to_string()).map_err(|e| err("state.json", &e))?;
+        let mut sums = serde_json::Map::new();
+        for file in CHECKSUMMED {
+            let bytes = std::fs::read(tmp.join(file)).map_err(|e| err(file, &e))?;
+            sums.insert(file.to_string(), serde_json::Value::String(sha256_hex(&bytes)));
+        }
+        std::fs::write(tmp.join("checksums.json"), serde_json::Value::Object(sums).to_string())
+            .map_err(|e| err("checksums.json", &e))?;
         let _ = std::fs::remove_dir_all(dir);
         std::fs::rename(&tmp, dir).map_err(|e| err("the folder", &e))
     }
 
-    /// Loads a checkpoint. With `expected`, a checkpoint of another config is refused with an
-    /// error naming the first parameter whose shapes differ.
+    /// Loads a checkpoint, checking every file against `checksums.json` first. With
+    /// `expected`, a checkpoint of another config is refused with an error naming the first
+    /// parameter whose shapes differ.
     pub fn load(dir: &Path, expected: Option<&KeyframeTransporterConfig>) -> Result<Self, CheckpointError> {
         let bad = |what: String| CheckpointError(format!("{}: {what}", dir.display()));
-        let config =
-            KeyframeTransporterConfig::load(dir.join("config.json")).map_err(|e| bad(format!("config.json: {e}")))?;
+        if !dir.join("config.json").is_file() {
+            return Err(bad("no config.json: not a checkpoint folder".into()));
+        }
+        verify_checksums(dir).map_err(bad)?;
+        let config = KeyframeTransporterConfig::from_json_file(&dir.join("config.json")).map_err(|e| bad(e))?;
         let mut t = Transporter::new(config.clone(), 0).map_err(|e| bad(format!("config.json: {e}")))?;
         if let Some(want) = expected {
             let wanted = param_shapes(&KeyframeTransporter::new(want, &t.device));
@@ -329,13 +355,73 @@ impl Transporter {
             .ok()
             .and_then(|s| serde_json::from_str(&s).ok())
             .ok_or_else(|| bad("state.json is missing or malformed".into()))?;
-        t.step = state["step"].as_u64().unwrap_or(0) as usize;
+        let number = |key: &str| {
+            state[key].as_u64().ok_or_else(|| bad(format!("state.json: \"{key}\" is missing or not a whole number")))
+        };
+        t.step = number("step")? as usize;
+        t.seed = number("seed")?;
+        t.task = state["task"].as_str().map(str::to_string);
         Ok(t)
     }
 
-    pub fn checkpoint_paths(dir: &Path) -> [PathBuf; 4] {
-        ["config.json", "model.bpk", "optimizer.bpk", "state.json"].map(|f| dir.join(f))
+    pub fn checkpoint_paths(dir: &Path) -> [PathBuf; 5] {
+        ["config.json", "model.bpk", "optimizer.bpk", "state.json", "checksums.json"].map(|f| dir.join(f))
     }
+}
+
+/// The checkpoint files `checksums.json` covers.
+const CHECKSUMMED: [&str; 4] = ["config.json", "model.bpk", "optimizer.bpk", "state.json"];
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Every checkpoint file against its SHA-256 in `checksums.json`.
+fn verify_checksums(dir: &Path) -> Result<(), String> {
+    let text = std::fs::read_to_string(dir.join("checksums.json"))
+        .map_err(|e| format!("checksums.json: {e} (not a complete checkpoint written by kt train)"))?;
+    let sums: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("checksums.json: not valid JSON: {e}"))?;
+    for file in CHECKSUMMED {
+        let want = sums[file].as_str().ok_or_else(|| format!("checksums.json has no entry for {file}"))?;
+        let bytes = std::fs::read(dir.join(file)).map_err(|e| format!("{file}: {e}"))?;
+        let found = sha256_hex(&bytes);
+        if found != want {
+            return Err(format!(
+                "{file} does not match its checksum (the file is corrupt or was changed): SHA-256 {found}, expected {want}"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The first parameter tensor holding a NaN or an infinity, by path.
+pub fn first_non_finite_param(model: &KeyframeTransporter) -> Option<String> {
+    #[derive(Default)]
+    struct Finite {
+        path: Vec<String>,
+        bad: Option<String>,
+    }
+    impl ModuleVisitor for Finite {
+        fn enter_module(&mut self, name: &str, _: &str) {
+            self.path.push(name.to_string());
+        }
+        fn exit_module(&mut self, _: &str, _: &str) {
+            self.path.pop();
+        }
+        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+            if self.bad.is_none() {
+                let values: Vec<f32> = p.val().into_data().convert::<f32>().try_into_vec::<f32>().unwrap_or_default();
+                if values.iter().any(|v| !v.is_finite()) {
+                    self.bad = Some(self.path.join("."));
+                }
+            }
+        }
+    }
+    let mut v = Finite::default();
+    model.visit(&mut v);
+    v.bad
 }
 
 #[derive(Default)]

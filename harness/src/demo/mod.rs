@@ -15,7 +15,7 @@ pub mod keyframes;
 pub mod reader;
 pub mod record;
 
-pub use reader::{read_episode, DemoError, Episode, Frame, Sample, SampleStream};
+pub use reader::{parse_episode, read_episode, DemoError, Episode, Expected, Frame, Sample, SampleStream};
 pub use record::{play_script, record_episode, write_mcap, DemoConfig, FrameRecord, RecordedEpisode};
 
 pub const TOPIC_TF: &str = "/tf";

@@ -138,18 +138,29 @@ struct PartialFrame {
 
 const CAMERA_ORDER: [&str; 4] = ["front", "left_shoulder", "right_shoulder", "wrist"];
 
-/// Reads one episode file. Truncated or corrupted files give an error naming the file.
+/// Largest episode file read (1 GiB; a 25-keyframe demo with dense frames is about 10 MB).
+pub const MAX_EPISODE_BYTES: u64 = 1 << 30;
+
+/// Reads one episode file. Truncated or corrupted files give an error naming the file: the
+/// chunks' CRCs are checked, so a flipped bit is found rather than trained on.
 pub fn read_episode(path: &Path) -> Result<Episode, DemoError> {
-    let bytes = std::fs::read(path).map_err(|e| DemoError::new(Some(path), format!("cannot read: {e}")))?;
+    let bytes = crate::files::read_bounded(path, MAX_EPISODE_BYTES)
+        .map_err(|e| DemoError::new(Some(path), format!("cannot read: {}", e.problem)))?;
+    parse_episode(path, &bytes)
+}
+
+/// Parses the bytes of an episode file; `path` names it in errors.
+pub fn parse_episode(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
     // The mcap crate reports malformed input as errors; a panic on some input it did not
     // foresee must still not take the caller down.
-    match std::panic::catch_unwind(|| parse(path, &bytes)) {
+    match std::panic::catch_unwind(|| parse(path, bytes)) {
         Ok(r) => r,
         Err(_) => Err(bad(path, "the MCAP parser failed on this file")),
     }
 }
 
 fn parse(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
+    let check_crcs = mcap::read::Options::ValidateChunkCrcs.into();
     let mut metadata = BTreeMap::new();
     for record in mcap::read::LinearReader::new(bytes).map_err(|e| bad(path, e))? {
         if let mcap::records::Record::Metadata(m) = record.map_err(|e| bad(path, e))? {
@@ -164,7 +175,7 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
     let mut frames: BTreeMap<u64, PartialFrame> = BTreeMap::new();
     let mut clip: HashMap<String, (f64, f64)> = HashMap::new();
     let mut actions = Vec::new();
-    for message in mcap::MessageStream::new(bytes).map_err(|e| bad(path, e))? {
+    for message in mcap::MessageStream::new_with_options(bytes, check_crcs).map_err(|e| bad(path, e))? {
         let m = message.map_err(|e| bad(path, e))?;
         let topic = m.channel.topic.as_str();
         let frame = frames.entry(m.log_time).or_default();
@@ -275,19 +286,55 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
     Ok(Episode { path: path.to_path_buf(), metadata, frames: out, actions })
 }
 
+/// What a caller expects of the demo files it reads: a file recorded for another task or
+/// split is refused, not trained on.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Expected {
+    pub task: Option<String>,
+    pub split: Option<Split>,
+}
+
+impl Expected {
+    /// The episode's metadata against the expectation; an error names the file and both values.
+    pub fn check(&self, episode: &Episode) -> Result<(), DemoError> {
+        let path = episode.path.as_path();
+        if let Some(task) = &self.task {
+            match episode.task() {
+                Some(t) if t == task => {}
+                Some(t) => return Err(DemoError::new(Some(path), format!("recorded for task {t}, not {task}"))),
+                None => return Err(DemoError::new(Some(path), "the episode metadata names no task")),
+            }
+        }
+        if let Some(split) = self.split {
+            match episode.metadata.get("split").map(String::as_str) {
+                Some(s) if s == split.name() => {}
+                Some(s) => {
+                    return Err(DemoError::new(Some(path), format!("from the {s} split, not the {} split", split.name())))
+                }
+                None => return Err(DemoError::new(Some(path), "the episode metadata names no split")),
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Training samples from every `.mcap` file under a directory (recursively, in name order),
-/// reading one file at a time.
+/// reading one file at a time. A file that cannot be read, or fails the expectation, yields
+/// one error and the stream goes on with the next file, so a caller may skip it.
 pub struct SampleStream {
     files: std::vec::IntoIter<PathBuf>,
     pending: std::vec::IntoIter<Sample>,
+    expected: Expected,
 }
 
 impl SampleStream {
     pub fn open(dir: &Path) -> Result<Self, DemoError> {
-        let mut files = Vec::new();
-        collect(dir, &mut files).map_err(|e| DemoError::new(Some(dir), format!("cannot list: {e}")))?;
-        files.sort();
-        Ok(Self { files: files.into_iter(), pending: Vec::new().into_iter() })
+        Self::open_expecting(dir, Expected::default())
+    }
+
+    pub fn open_expecting(dir: &Path, expected: Expected) -> Result<Self, DemoError> {
+        let files = Self::files(dir)?;
+        Ok(Self { files: files.into_iter(), pending: Vec::new().into_iter(), expected })
     }
 
     pub fn files(dir: &Path) -> Result<Vec<PathBuf>, DemoError> {
@@ -319,7 +366,7 @@ impl Iterator for SampleStream {
                 return Some(Ok(s));
             }
             let file = self.files.next()?;
-            match read_episode(&file) {
+            match read_episode(&file).and_then(|ep| self.expected.check(&ep).map(|()| ep)) {
                 Ok(ep) => self.pending = ep.samples().into_iter(),
                 Err(e) => return Some(Err(e)),
             }

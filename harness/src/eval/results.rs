@@ -250,7 +250,7 @@ pub fn read_run_records(path: &Path, run: &RunInfo) -> Result<Vec<EpisodeRecord>
 }
 
 fn numbered_records(path: &Path) -> Result<Vec<(usize, EpisodeRecord)>, String> {
-    let text = match std::fs::read(path) {
+    let text = match crate::files::read_limited(path, crate::files::MAX_RESULT_BYTES) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(e) => return Err(format!("{}: {e}", path.display())),
@@ -299,7 +299,7 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<Summary, String> {
     let mut run: Option<RunInfo> = None;
     let mut records: BTreeMap<(String, u64), EpisodeRecord> = BTreeMap::new();
     for d in dirs {
-        let info: RunInfo = std::fs::read_to_string(d.join("run.json"))
+        let info: RunInfo = crate::files::read_result_text(&d.join("run.json"))
             .map_err(|e| format!("{}: cannot read run.json: {e}", d.display()))
             .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: run.json: {e}", d.display())))?;
         if let Some(r) = &run {

@@ -42,7 +42,8 @@ impl Shard {
         }
         if let Some(i) = var("JOB_COMPLETION_INDEX") {
             let n = count.ok_or("JOB_COMPLETION_INDEX is set: give the number of shards with --shards N")?;
-            return Self::parse(&format!("{i}/{n}")).map(Some);
+            let index: u64 = i.parse().map_err(|_| "bad index".to_string())?;
+            return Ok(Some(Self { index, count: n }));
         }
         Ok(None)
     }
@@ -201,7 +202,7 @@ pub fn run_batch(
     let run_path = out.join("run.json");
     let existing = read_records(&episodes_path)?;
     if run_path.exists() {
-        let old: RunInfo = std::fs::read_to_string(&run_path)
+        let old: RunInfo = crate::files::read_result_text(&run_path)
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())
             .ok_or_else(|| format!("{}: unreadable", run_path.display()))?;

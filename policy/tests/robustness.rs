@@ -1,0 +1,196 @@
+//! Bad configs and checkpoints refused before anything is allocated or trained on, a
+//! diverged run that keeps its last good checkpoint, and resumed training that reproduces an
+//! uninterrupted run bit for bit.
+
+use burn::config::Config;
+use policy::fit::{batch_for_step, fit};
+use policy::{synthetic_sample, KeyframeTransporterConfig, Transporter};
+use std::path::{Path, PathBuf};
+
+fn tiny() -> KeyframeTransporterConfig {
+    KeyframeTransporterConfig::new(2, 16, 5, 0, 8, vec![8, 16]).with_head_hidden(32).with_learning_rate(3e-3)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("kt-policy-robust-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn json_of(c: &KeyframeTransporterConfig) -> serde_json::Value {
+    serde_json::to_value(c).unwrap()
+}
+
+fn load_json(dir: &Path, name: &str, text: &str) -> Result<KeyframeTransporterConfig, String> {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    KeyframeTransporterConfig::from_json_file(&p)
+}
+
+#[test]
+fn bad_config_values_name_their_key() {
+    let dir = scratch("configs");
+    let base = json_of(&KeyframeTransporterConfig::cpu_small());
+    assert_eq!(load_json(&dir, "ok.json", &base.to_string()).unwrap(), KeyframeTransporterConfig::cpu_small());
+    let cases: [(&str, serde_json::Value, &str); 24] = [
+        ("batch_size", 0.into(), "batch_size is 0"),
+        ("head_hidden", 0.into(), "head_hidden is 0"),
+        ("unet_channels", serde_json::json!([]), "unet_channels (stages) is 0"),
+        ("unet_channels", serde_json::json!([0, 16]), "unet_channels[0] is 0"),
+        ("unet_channels", serde_json::json!([16, 0]), "unet_channels[1] is 0"),
+        ("scene_res", 0.into(), "scene_res is 0"),
+        ("scene_res", 100000.into(), "scene_res is 100000"),
+        ("scene_res", 23.into(), "scene_res 23 must be a multiple"),
+        ("crop_res", 99999.into(), "crop_res is 99999"),
+        ("crop_res", 0.into(), "crop_res is 0"),
+        ("crop_res", 8.into(), "crop_res 8 must be odd"),
+        ("rotation_recursion", 10.into(), "rotation_recursion"),
+        ("rotation_recursion", 4.into(), "recursion 5 at the finest level"),
+        ("learning_rate", 1e30.into(), "learning_rate is 1000000000000000000000000000000"),
+        ("learning_rate", 0.into(), "learning_rate is 0"),
+        ("learning_rate", (-1).into(), "learning_rate is -1"),
+        ("levels", 0.into(), "levels is 0"),
+        ("levels", 10.into(), "levels is 10"),
+        ("features", 0.into(), "features is 0"),
+        ("workspace", 0.into(), "workspace is 0"),
+        ("mask_weight", (-1).into(), "mask_weight is -1"),
+        ("in_channels", 3.into(), "in_channels is 3"),
+        ("scene_res", "big".into(), "key \"scene_res\" is \"big\""),
+        ("use_mask", 1.into(), "key \"use_mask\" is 1"),
+    ];
+    for (key, value, expected) in cases {
+        let mut c = base.clone();
+        c[key] = value.clone();
+        let e = load_json(&dir, "bad.json", &c.to_string()).unwrap_err();
+        assert!(e.contains("bad.json") && e.contains(expected), "{key} = {value}: expected \"{expected}\" in: {e}");
+    }
+    let mut unknown = base.clone();
+    unknown["scene_resolution"] = 24.into();
+    let e = load_json(&dir, "unknown.json", &unknown.to_string()).unwrap_err();
+    assert!(e.contains("unknown key \"scene_resolution\""), "{e}");
+    let mut missing = base.clone();
+    missing.as_object_mut().unwrap().remove("scene_res");
+    assert!(load_json(&dir, "m.json", &missing.to_string()).unwrap_err().contains("missing key \"scene_res\""));
+    let nan = base.to_string().replace("\"learning_rate\":0.001", "\"learning_rate\":NaN");
+    assert!(nan.contains("NaN"));
+    assert!(load_json(&dir, "nan.json", &nan).unwrap_err().contains("not valid JSON"));
+    assert!(load_json(&dir, "empty.json", "").unwrap_err().contains("not valid JSON"));
+    assert!(load_json(&dir, "list.json", "[1, 2]").unwrap_err().contains("JSON object"));
+    // The presets themselves are valid, at the edge of nothing.
+    KeyframeTransporterConfig::paper().validate().unwrap();
+    tiny().validate().unwrap();
+    // Transporter::new refuses an invalid config instead of allocating for it.
+    assert!(Transporter::new(KeyframeTransporterConfig { scene_res: 100000, ..tiny() }, 0).is_err());
+}
+
+#[test]
+fn a_corrupted_checkpoint_is_refused_by_its_checksum() {
+    let dir = scratch("ckpt");
+    let mut t = Transporter::new(tiny(), 3).unwrap();
+    let samples: Vec<_> = (0..2).map(|i| synthetic_sample(&t, 300 + i)).collect();
+    t.train_step(&samples);
+    t.save(&dir).unwrap();
+    Transporter::load(&dir, Some(&tiny())).unwrap();
+    for file in ["model.bpk", "optimizer.bpk", "state.json", "config.json"] {
+        let p = dir.join(file);
+        let good = std::fs::read(&p).unwrap();
+        let mut flipped = good.clone();
+        let at = flipped.len() * 2 / 3;
+        flipped[at] ^= 0x10;
+        std::fs::write(&p, &flipped).unwrap();
+        let e = Transporter::load(&dir, None).err().expect("a flipped byte is refused").to_string();
+        assert!(e.contains(file) && e.contains("checksum"), "{file}: {e}");
+        std::fs::write(&p, &good).unwrap();
+    }
+    std::fs::remove_file(dir.join("checksums.json")).unwrap();
+    let e = Transporter::load(&dir, None).err().unwrap().to_string();
+    assert!(e.contains("checksums.json"), "{e}");
+}
+
+#[test]
+fn a_diverged_run_stops_and_keeps_its_last_checkpoint() {
+    let dir = scratch("diverge");
+    let config = tiny().with_learning_rate(1.0).with_batch_size(2);
+    let mut t = Transporter::new(config, 1).unwrap();
+    let samples: Vec<_> = (0..4).map(|i| synthetic_sample(&t, 400 + i)).collect();
+    fit(&mut t, &samples, 1, 1, &dir, |_| {}).unwrap();
+    let saved = std::fs::read(dir.join("model.bpk")).unwrap();
+    // Adam at a learning rate of 1 leaves the weights huge; make them non-finite outright so
+    // the test does not depend on how many steps that takes.
+    let mut t = Transporter::load(&dir, None).unwrap();
+    t.config.learning_rate = 1.0;
+    let poisoned = poison(&t);
+    t.model = poisoned;
+    let e = fit(&mut t, &samples, 3, 1, &dir, |_| {}).unwrap_err();
+    assert!(e.contains("step 2") && (e.contains("NaN") || e.contains("inf")), "{e}");
+    assert_eq!(std::fs::read(dir.join("model.bpk")).unwrap(), saved, "the last good checkpoint was replaced");
+    let e = t.save(&dir).unwrap_err().to_string();
+    assert!(e.contains("not finite"), "{e}");
+}
+
+/// The model with one weight set to NaN.
+fn poison(t: &Transporter) -> policy::KeyframeTransporter {
+    use burn::module::{Module, ModuleMapper, Param};
+    use burn::tensor::Tensor;
+    struct Nan(bool);
+    impl ModuleMapper for Nan {
+        fn map_float<const D: usize>(&mut self, p: Param<Tensor<D>>) -> Param<Tensor<D>> {
+            if self.0 {
+                return p;
+            }
+            self.0 = true;
+            p.map(|t| t.clone().mul_scalar(f32::NAN))
+        }
+    }
+    t.model.clone().map(&mut Nan(false))
+}
+
+/// Parameters as raw bits, for bit-for-bit comparison.
+fn weights(t: &Transporter) -> Vec<u32> {
+    use burn::module::{Module, ModuleVisitor, Param};
+    use burn::tensor::Tensor;
+    #[derive(Default)]
+    struct Bits(Vec<u32>);
+    impl ModuleVisitor for Bits {
+        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+            let v: Vec<f32> = p.val().into_data().convert::<f32>().try_into_vec::<f32>().unwrap();
+            self.0.extend(v.iter().map(|x| x.to_bits()));
+        }
+    }
+    let mut b = Bits::default();
+    t.model.visit(&mut b);
+    b.0
+}
+
+#[test]
+fn resumed_training_reproduces_an_uninterrupted_run() {
+    let config = tiny().with_batch_size(2);
+    let make = || Transporter::new(config.clone(), 11).unwrap();
+    let samples: Vec<_> = (0..6).map(|i| synthetic_sample(&make(), 500 + i)).collect();
+    // Each step's batch depends on the seed and the step only.
+    let t = make();
+    assert_eq!(batch_for_step(&t, &samples, 2), batch_for_step(&t, &samples, 2));
+    assert_ne!(batch_for_step(&t, &samples, 2), batch_for_step(&t, &samples, 3));
+
+    let straight_dir = scratch("straight");
+    let mut straight = make();
+    let mut straight_losses = Vec::new();
+    fit(&mut straight, &samples, 4, 0, &straight_dir, |s| straight_losses.push(s.loss)).unwrap();
+
+    let split_dir = scratch("split");
+    let mut first = make();
+    let mut losses = Vec::new();
+    fit(&mut first, &samples, 2, 0, &split_dir, |s| losses.push(s.loss)).unwrap();
+    drop(first);
+    let mut resumed = Transporter::load(&split_dir, Some(&config)).unwrap();
+    assert_eq!((resumed.step, resumed.seed), (2, 11));
+    // `total_steps` is the total: 2 more steps, not 4.
+    fit(&mut resumed, &samples, 4, 0, &split_dir, |s| losses.push(s.loss)).unwrap();
+    assert_eq!(resumed.step, 4);
+    assert_eq!(losses, straight_losses);
+    assert_eq!(weights(&resumed), weights(&straight));
+    // A run already at its total does nothing.
+    assert!(fit(&mut resumed, &samples, 4, 0, &split_dir, |_| {}).unwrap().is_none());
+    let _ = KeyframeTransporterConfig::load(split_dir.join("config.json")).unwrap();
+}
