@@ -160,6 +160,9 @@ pub fn parse_episode(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
 }
 
 fn parse(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
+    if !bytes.ends_with(mcap::MAGIC) {
+        return Err(bad(path, "the file does not end with the MCAP magic (truncated, or bytes appended)"));
+    }
     let check_crcs = mcap::read::Options::ValidateChunkCrcs.into();
     let mut metadata = BTreeMap::new();
     for record in mcap::read::LinearReader::new(bytes).map_err(|e| bad(path, e))? {

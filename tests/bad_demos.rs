@@ -1,0 +1,157 @@
+//! Damaged and mismatched demo files: a flipped bit is refused, never trained on; a demo of
+//! another task or split is refused; one bad file can be skipped without losing the others.
+
+use harness::demo::{
+    parse_episode, read_episode, record_episode, write_mcap, DemoConfig, Episode, Expected, SampleStream, Split,
+};
+use harness::render::Renderer;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("kt-bad-demos-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// One recorded push_buttons demo (train split), written once per test process.
+fn recorded() -> &'static (PathBuf, Vec<u8>) {
+    static FILE: OnceLock<(PathBuf, Vec<u8>)> = OnceLock::new();
+    FILE.get_or_init(|| {
+        let mut r = Renderer::new(64, 64, 4).expect("a wgpu adapter (mesa-vulkan-drivers)");
+        let task = tasks::by_name("push_buttons").unwrap();
+        let ep = record_episode(task, 3, 0, Split::Train, &DemoConfig { image_size: 64, dense_every: 4 }, &mut r)
+            .unwrap();
+        assert!(ep.success, "{:?}", ep.failure);
+        let path = scratch("recorded").join("train_0000_v0_seed_3.mcap");
+        write_mcap(&ep, "test", &path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        (path, bytes)
+    })
+}
+
+fn same_data(a: &Episode, b: &Episode) -> bool {
+    a.metadata == b.metadata && a.frames == b.frames && a.actions == b.actions
+}
+
+#[test]
+fn every_flipped_bit_in_a_chunk_is_refused() {
+    let (path, bytes) = recorded();
+    let original = read_episode(path).unwrap();
+    let summary = mcap::Summary::read(bytes).unwrap().expect("a summary section");
+    assert!(!summary.chunk_indexes.is_empty());
+    let mut flips = 0;
+    for chunk in &summary.chunk_indexes {
+        // The compressed records are the last `compressed_size` bytes of the chunk record.
+        let end = (chunk.chunk_start_offset + chunk.chunk_length) as usize;
+        let start = end - chunk.compressed_size as usize;
+        for k in 0..8 {
+            let at = start + (end - start - 1) * k / 7;
+            let mut damaged = bytes.clone();
+            damaged[at] ^= 1 << (k % 8);
+            let e = parse_episode(path, &damaged).err().unwrap_or_else(|| panic!("a flip at byte {at} was accepted"));
+            assert!(e.to_string().contains(&path.display().to_string()), "{e}");
+            flips += 1;
+        }
+    }
+    assert!(flips >= 8);
+    // Anywhere in the file: refused, or (in bytes the reader does not use, such as the summary's
+    // indexes) read back as exactly the original data. Never different data.
+    let mut refused = 0;
+    for k in 0..200 {
+        let at = (bytes.len() - 1) * k / 199;
+        let mut damaged = bytes.clone();
+        damaged[at] ^= 0x04;
+        match parse_episode(path, &damaged) {
+            Err(_) => refused += 1,
+            Ok(ep) => assert!(same_data(&ep, &original), "a flip at byte {at} of {} changed the data", bytes.len()),
+        }
+    }
+    assert!(refused > 150, "only {refused} of 200 flips refused");
+}
+
+#[test]
+fn truncated_and_padded_files_are_refused() {
+    let (path, bytes) = recorded();
+    for cut in [0, 1, 8, 100, bytes.len() / 3, bytes.len() / 2, bytes.len() - 9, bytes.len() - 1] {
+        assert!(parse_episode(path, &bytes[..cut]).is_err(), "cut at {cut} accepted");
+    }
+    let mut padded = bytes.clone();
+    padded.extend_from_slice(b"trailing garbage");
+    assert!(parse_episode(path, &padded).is_err());
+    let e = read_episode(Path::new("/dev/zero")).unwrap_err().to_string();
+    assert!(e.contains("/dev/zero") && e.contains("limit"), "{e}");
+}
+
+#[test]
+fn a_demo_of_another_task_or_split_is_refused() {
+    let (path, _) = recorded();
+    let ep = read_episode(path).unwrap();
+    let expect = |task: &str, split: Split| Expected { task: Some(task.into()), split: Some(split) };
+    expect("push_buttons", Split::Train).check(&ep).unwrap();
+    let e = expect("open_drawer", Split::Train).check(&ep).unwrap_err().to_string();
+    assert!(e.contains("recorded for task push_buttons, not open_drawer") && e.contains("seed_3.mcap"), "{e}");
+    let e = expect("push_buttons", Split::Test).check(&ep).unwrap_err().to_string();
+    assert!(e.contains("from the train split, not the test split"), "{e}");
+}
+
+#[test]
+fn the_sample_stream_reports_a_bad_file_and_goes_on() {
+    let (path, bytes) = recorded();
+    let dir = scratch("stream");
+    std::fs::copy(path, dir.join("a.mcap")).unwrap();
+    std::fs::write(dir.join("b.mcap"), &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::copy(path, dir.join("c.mcap")).unwrap();
+    let per_file = read_episode(path).unwrap().samples().len();
+    assert!(per_file > 0);
+    let expected = Expected { task: Some("push_buttons".into()), split: Some(Split::Train) };
+    let items: Vec<_> = SampleStream::open_expecting(&dir, expected).unwrap().collect();
+    let errors: Vec<String> = items.iter().filter_map(|r| r.as_ref().err().map(|e| e.to_string())).collect();
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert!(errors[0].contains("b.mcap"), "{errors:?}");
+    assert_eq!(items.iter().filter(|r| r.is_ok()).count(), 2 * per_file);
+    // The error comes in file order, after a.mcap's samples.
+    assert!(items[..per_file].iter().all(|r| r.is_ok()) && items[per_file].is_err());
+    // Another task's expectation refuses every file.
+    let wrong = Expected { task: Some("open_drawer".into()), split: None };
+    assert!(SampleStream::open_expecting(&dir, wrong).unwrap().all(|r| r.is_err()));
+}
+
+fn kt(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_kt")).args(args).env("XDG_RUNTIME_DIR", "/tmp").output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+}
+
+#[test]
+fn kt_train_stops_at_a_bad_demo_unless_told_to_skip_it() {
+    let (path, bytes) = recorded();
+    let dir = scratch("train");
+    let demos = dir.join("demos");
+    std::fs::create_dir_all(&demos).unwrap();
+    std::fs::copy(path, demos.join("a.mcap")).unwrap();
+    let mut flipped = bytes.clone();
+    let n = flipped.len();
+    flipped[n / 2] ^= 0x01;
+    std::fs::write(demos.join("b.mcap"), &flipped).unwrap();
+    let out = dir.join("ckpt");
+    let d = demos.to_str().unwrap();
+    let o = out.to_str().unwrap();
+    let (code, _, err) = kt(&["train", "--task", "push_buttons", "--demos", d, "--steps", "1", "--out", o]);
+    assert_ne!(code, 0);
+    assert!(err.contains("b.mcap") && err.contains("--skip-bad"), "{err}");
+    assert!(!out.exists(), "a checkpoint was written");
+    let (code, stdout, err) =
+        kt(&["train", "--task", "push_buttons", "--demos", d, "--steps", "1", "--out", o, "--skip-bad"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("skipped:") && err.contains("b.mcap"), "{err}");
+    assert!(stdout.contains("1 bad files skipped"), "{stdout}");
+    // The checkpoint remembers its task: evaluating it on another task is refused.
+    let (code, _, err) = kt(&["eval", "--task", "open_drawer", "--policy", &format!("transporter:{o}"), "--episodes", "1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("trained for task push_buttons, not open_drawer"), "{err}");
+    // A demo of another task is refused by name.
+    let (code, _, err) = kt(&["train", "--task", "open_drawer", "--demos", d, "--steps", "1", "--out", o]);
+    assert_ne!(code, 0);
+    assert!(err.contains("recorded for task push_buttons, not open_drawer"), "{err}");
+}
