@@ -155,3 +155,64 @@ fn kt_train_stops_at_a_bad_demo_unless_told_to_skip_it() {
     assert_ne!(code, 0);
     assert!(err.contains("recorded for task push_buttons, not open_drawer"), "{err}");
 }
+
+#[test]
+fn a_flipped_bit_in_the_episode_metadata_is_refused() {
+    // The metadata record sits outside the chunks, covered by the data section's CRC.
+    let (path, bytes) = recorded();
+    let at = bytes.windows(12).rposition(|w| w == b"push_buttons").expect("the task name in the metadata");
+    let mut damaged = bytes.clone();
+    damaged[at] ^= 0x01; // "push_buttons" -> "qush_buttons"
+    let e = parse_episode(path, &damaged).err().expect("a changed task name was accepted").to_string();
+    assert!(e.contains("seed_3.mcap"), "{e}");
+}
+
+/// An uncompressed one-message MCAP whose message record inside the chunk claims `length`
+/// bytes, with the chunk CRC recomputed so only the length check can catch it.
+fn claiming(length: u64) -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    {
+        let mut w = mcap::WriteOptions::new().compression(None).create(&mut out).unwrap();
+        let channel = w.add_channel(0, harness::demo::TOPIC_STATE, "json", &Default::default()).unwrap();
+        let header = mcap::records::MessageHeader { channel_id: channel, sequence: 0, log_time: 1, publish_time: 1 };
+        w.write_to_known_channel(&header, b"MARKERMARKERMARK").unwrap();
+        let metadata = [("task".to_string(), "push_buttons".to_string())].into_iter().collect();
+        w.write_metadata(&mcap::records::Metadata { name: "episode".into(), metadata }).unwrap();
+        w.finish().unwrap();
+    }
+    let mut b = out.into_inner();
+    // Top-level records: opcode (1 byte), length (8 bytes), body. Chunk bodies: start and end
+    // time, uncompressed size, CRC, compression string, compressed size, records.
+    let mut i = 8;
+    while b[i] != 0x06 {
+        i += 9 + u64::from_le_bytes(b[i + 1..i + 9].try_into().unwrap()) as usize;
+    }
+    let body = i + 9;
+    let compression_len = u32::from_le_bytes(b[body + 28..body + 32].try_into().unwrap()) as usize;
+    let records = body + 32 + compression_len + 8;
+    let records_len = u64::from_le_bytes(b[records - 8..records].try_into().unwrap()) as usize;
+    let marker = b.windows(16).position(|w| w == b"MARKERMARKERMARK").unwrap();
+    let message = (records..marker).rev().find(|&k| b[k] == 0x05).unwrap();
+    b[message + 1..message + 9].copy_from_slice(&length.to_le_bytes());
+    let crc = crc32fast::hash(&b[records..records + records_len]);
+    b[body + 24..body + 28].copy_from_slice(&crc.to_le_bytes());
+    // DataEnd's CRC set to 0, "not computed", so the data section check does not stop it first.
+    let data_end = b.windows(9).position(|w| w[0] == 0x0f && w[1..] == 4u64.to_le_bytes()).unwrap();
+    b[data_end + 9..data_end + 13].copy_from_slice(&[0; 4]);
+    b
+}
+
+#[test]
+fn a_record_length_beyond_its_chunk_is_refused_not_allocated() {
+    // Found by fuzzing: mcap's own message stream allocated whatever such a length claimed and
+    // aborted the process ("memory allocation of 75866302320717 bytes failed").
+    let path = Path::new("claims.mcap");
+    for length in [1u64 << 46, u64::MAX / 2, 1 << 20] {
+        let e = parse_episode(path, &claiming(length)).err().expect("accepted").to_string();
+        assert!(e.contains("claims.mcap") && !e.contains("/robot/state"), "{e}");
+    }
+    // With its true length (channel, sequence, two times, 16 bytes) the message is read, and
+    // only then refused, as the JSON it is not.
+    let e = parse_episode(path, &claiming(2 + 4 + 8 + 8 + 16)).err().unwrap().to_string();
+    assert!(e.contains("/robot/state"), "{e}");
+}

@@ -141,8 +141,11 @@ const CAMERA_ORDER: [&str; 4] = ["front", "left_shoulder", "right_shoulder", "wr
 /// Largest episode file read (1 GiB; a 25-keyframe demo with dense frames is about 10 MB).
 pub const MAX_EPISODE_BYTES: u64 = 1 << 30;
 
+/// Largest uncompressed chunk accepted (256 MiB; the writer's chunks are a few MiB).
+pub const MAX_CHUNK_BYTES: u64 = 256 << 20;
+
 /// Reads one episode file. Truncated or corrupted files give an error naming the file: the
-/// chunks' CRCs are checked, so a flipped bit is found rather than trained on.
+/// file's CRCs are checked, so a flipped bit is found rather than trained on.
 pub fn read_episode(path: &Path) -> Result<Episode, DemoError> {
     let bytes = crate::files::read_bounded(path, MAX_EPISODE_BYTES)
         .map_err(|e| DemoError::new(Some(path), format!("cannot read: {}", e.problem)))?;
@@ -163,13 +166,27 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
     if !bytes.ends_with(mcap::MAGIC) {
         return Err(bad(path, "the file does not end with the MCAP magic (truncated, or bytes appended)"));
     }
-    let check_crcs = mcap::read::Options::ValidateChunkCrcs.into();
     let mut metadata = BTreeMap::new();
+    let mut largest_record = bytes.len() as u64;
     for record in mcap::read::LinearReader::new(bytes).map_err(|e| bad(path, e))? {
-        if let mcap::records::Record::Metadata(m) = record.map_err(|e| bad(path, e))? {
-            if m.name == "episode" {
-                metadata = m.metadata;
+        match record.map_err(|e| bad(path, e))? {
+            mcap::records::Record::Metadata(m) if m.name == "episode" => metadata = m.metadata,
+            // The decompressor allocates what the chunk header claims: a corrupted size would
+            // abort the process, so it is bounded before any chunk is decompressed.
+            mcap::records::Record::Chunk { header, .. } if header.uncompressed_size > MAX_CHUNK_BYTES => {
+                return Err(bad(
+                    path,
+                    format!(
+                        "a chunk claims {} bytes uncompressed, more than the {} MiB limit (corrupt header)",
+                        header.uncompressed_size,
+                        MAX_CHUNK_BYTES >> 20
+                    ),
+                ));
             }
+            mcap::records::Record::Chunk { header, .. } => {
+                largest_record = largest_record.max(header.uncompressed_size);
+            }
+            _ => {}
         }
     }
     if metadata.is_empty() {
@@ -178,7 +195,7 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
     let mut frames: BTreeMap<u64, PartialFrame> = BTreeMap::new();
     let mut clip: HashMap<String, (f64, f64)> = HashMap::new();
     let mut actions = Vec::new();
-    for message in mcap::MessageStream::new_with_options(bytes, check_crcs).map_err(|e| bad(path, e))? {
+    for message in BoundedMessages::new(bytes, largest_record as usize) {
         let m = message.map_err(|e| bad(path, e))?;
         let topic = m.channel.topic.as_str();
         let frame = frames.entry(m.log_time).or_default();
@@ -287,6 +304,47 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Episode, DemoError> {
     }
     actions.sort_by_key(|a: &ActionRecord| a.index);
     Ok(Episode { path: path.to_path_buf(), metadata, frames: out, actions })
+}
+
+/// The messages of an MCAP file in file order, with the CRCs of the chunks, of the data
+/// section (which holds the episode metadata) and of the summary checked, and every record's
+/// length bounded. mcap's `MessageStream` leaves the length of records inside chunks
+/// unbounded, so one corrupted length in a compressed chunk makes it allocate whatever that
+/// length claims and abort the process; here no record may be longer than the largest chunk.
+struct BoundedMessages<'a> {
+    reader: mcap::sans_io::MessageReader,
+    rest: &'a [u8],
+}
+
+impl<'a> BoundedMessages<'a> {
+    fn new(bytes: &'a [u8], record_limit: usize) -> Self {
+        let options = mcap::sans_io::LinearReaderOptions::default()
+            .with_prevalidate_chunk_crcs(true)
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true)
+            .with_record_length_limit(record_limit);
+        Self { reader: mcap::sans_io::MessageReader::new_with_options(options), rest: bytes }
+    }
+}
+
+impl Iterator for BoundedMessages<'_> {
+    type Item = mcap::McapResult<mcap::Message<'static>>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        while let Some(event) = self.reader.next_event() {
+            match event {
+                Ok(mcap::sans_io::MessageReadEvent::ReadRequest(need)) => {
+                    let n = need.min(self.rest.len());
+                    self.reader.insert(n).copy_from_slice(&self.rest[..n]);
+                    self.reader.notify_read(n);
+                    self.rest = &self.rest[n..];
+                }
+                Ok(mcap::sans_io::MessageReadEvent::Message(m)) => return Some(Ok(m)),
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        None
+    }
 }
 
 /// What a caller expects of the demo files it reads: a file recorded for another task or
