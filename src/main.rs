@@ -172,6 +172,10 @@ enum ResultsWhat {
         dirs: Vec<PathBuf>,
         #[arg(long)]
         out: PathBuf,
+        /// Write a summary even if some episodes of the run are in none of the folders; the
+        /// summary then says which are missing.
+        #[arg(long)]
+        allow_partial: bool,
     },
 }
 
@@ -275,9 +279,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
             eval(&task, &policy, options, &out, shard, shards)
         }
-        Command::Results { what: ResultsWhat::Merge { dirs, out } } => {
+        Command::Results { what: ResultsWhat::Merge { dirs, out, allow_partial } } => {
             let refs: Vec<&std::path::Path> = dirs.iter().map(|d| d.as_path()).collect();
-            let s = harness::eval::merge(&refs, &out).map_err(anyhow::Error::msg)?;
+            let s = harness::eval::merge(&refs, &out, allow_partial).map_err(anyhow::Error::msg)?;
             print!("{}", s.markdown());
             Ok(ExitCode::SUCCESS)
         }

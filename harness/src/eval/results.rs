@@ -88,6 +88,10 @@ pub struct Summary {
     pub tasks: Vec<TaskSummary>,
     pub mean_success_rate: f64,
     pub mean_success_rate_without_planner_failures: f64,
+    /// Episodes of the run that none of the merged folders held (`kt results merge
+    /// --allow-partial`); a summary of a whole run has none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing_episodes: Vec<String>,
 }
 
 impl Summary {
@@ -139,6 +143,7 @@ impl Summary {
             mean_success_rate_without_planner_failures: mean(&|t| t.success_rate_without_planner_failures),
             run,
             tasks,
+            missing_episodes: Vec::new(),
         }
     }
 
@@ -148,6 +153,14 @@ impl Summary {
             "# Evaluation: {}\n\n{} test episodes per task (split {}, base seed {}, variation {}), at most {} keyframes each; commit {}.\n\n",
             r.policy, r.episodes, r.split, r.base_seed, r.variation, r.max_keyframes, r.git_commit
         );
+        if !self.missing_episodes.is_empty() {
+            s += &format!(
+                "**Partial**: {} of the run's {} episodes are missing (merged with --allow-partial; first: {}).\n\n",
+                self.missing_episodes.len(),
+                r.tasks.len() as u64 * r.episodes,
+                self.missing_episodes.iter().take(5).cloned().collect::<Vec<_>>().join(", ")
+            );
+        }
         s += "| task | episodes | successes | success % | 95% interval | success % w/o planner failures | mean keyframes | failures |\n";
         s += "|---|---|---|---|---|---|---|---|\n";
         for t in &self.tasks {
@@ -294,8 +307,9 @@ pub fn append_record(path: &Path, r: &EpisodeRecord) -> std::io::Result<()> {
 }
 
 /// Merges the episode files of shard folders into `out` and writes its summary. The runs
-/// must agree on what was run (policy, tasks, seeds).
-pub fn merge(dirs: &[&Path], out: &Path) -> Result<Summary, String> {
+/// must agree on what was run (policy, tasks, seeds), no episode may come twice, and every
+/// episode of the run must be there unless `allow_partial`, which marks the summary partial.
+pub fn merge(dirs: &[&Path], out: &Path, allow_partial: bool) -> Result<Summary, String> {
     let mut run: Option<RunInfo> = None;
     let mut records: BTreeMap<(String, u64), EpisodeRecord> = BTreeMap::new();
     for d in dirs {
@@ -345,9 +359,9 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<Summary, String> {
         .filter(|(t, i)| !records.contains_key(&((*t).clone(), *i)))
         .map(|(t, i)| format!("{t} {i}"))
         .collect();
-    if !missing.is_empty() {
+    if !missing.is_empty() && !allow_partial {
         return Err(format!(
-            "{} of the run's {} episodes are in none of the folders (first: {}): merge every shard",
+            "{} of the run's {} episodes are in none of the folders (first: {}): merge every shard, or pass --allow-partial",
             missing.len(),
             run.tasks.len() as u64 * run.episodes,
             missing.iter().take(5).cloned().collect::<Vec<_>>().join(", ")
@@ -363,7 +377,8 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<Summary, String> {
     write_atomic(&out.join("episodes.jsonl"), text.as_bytes()).map_err(|e| format!("{}: {e}", out.display()))?;
     write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&run).expect("serializable").as_bytes())
         .map_err(|e| format!("{}: {e}", out.display()))?;
-    let summary = Summary::new(run, &all);
+    let mut summary = Summary::new(run, &all);
+    summary.missing_episodes = missing;
     summary.write(out).map_err(|e| format!("{}: {e}", out.display()))?;
     Ok(summary)
 }
