@@ -274,6 +274,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 jobs: jobs.unwrap_or_else(harness::eval::available_cores),
                 ..Default::default()
             };
+            if shards == Some(0) {
+                bail!("--shards must be at least 1");
+            }
             if options.jobs == 0 {
                 bail!("--jobs must be at least 1");
             }

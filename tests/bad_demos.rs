@@ -80,6 +80,10 @@ fn truncated_and_padded_files_are_refused() {
     let mut padded = bytes.clone();
     padded.extend_from_slice(b"trailing garbage");
     assert!(parse_episode(path, &padded).is_err());
+    // Even a whole second file after the first one's end magic.
+    let mut doubled = bytes.clone();
+    doubled.extend_from_slice(bytes);
+    assert!(parse_episode(path, &doubled).is_err(), "bytes after the end magic were accepted");
     let e = read_episode(Path::new("/dev/zero")).unwrap_err().to_string();
     assert!(e.contains("/dev/zero") && e.contains("limit"), "{e}");
 }

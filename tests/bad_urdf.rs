@@ -130,6 +130,8 @@ fn numbers_out_of_range_are_refused() {
 fn structural_mistakes_get_a_plain_sentence() {
     let e = error_of(r#"<robot name="r"/>"#);
     assert!(e.contains("has no <link>"), "{e}");
+    let e = error_of(r#"<robot><link name="a"/></robot>"#);
+    assert!(e.contains("<robot> at line 1") && e.contains("has no name"), "{e}");
     let e = error_of(r#"<robot name="r"><link name="a"><visual><geometry/></visual></link></robot>"#);
     assert!(e.contains("link \"a\" <geometry> at line 1") && e.contains("holds no shape"), "{e}");
     assert!(!e.contains("Some(") && !e.contains("{"), "debug text in: {e}");

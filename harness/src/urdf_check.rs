@@ -129,6 +129,9 @@ pub fn check_document(text: &str, path: &Path) -> Result<(), LoadError> {
             format!("the root element is <{}>, expected <robot>", root.tag_name().name()),
         ));
     }
+    if root.attribute("name").is_none_or(|n| n.trim().is_empty()) {
+        return Err(LoadError::new(path, place(root), "has no name=\"...\" (the URDF standard requires one)"));
+    }
     for node in root.descendants().filter(|n| n.is_element()) {
         for &(attr, count, range, required) in numeric_attributes(node.tag_name().name()) {
             match node.attribute(attr) {

@@ -322,6 +322,7 @@ impl<'a> BoundedMessages<'a> {
             .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true)
+            .with_check_finishes_after_end_magic(true)
             .with_record_length_limit(record_limit);
         Self { reader: mcap::sans_io::MessageReader::new_with_options(options), rest: bytes }
     }

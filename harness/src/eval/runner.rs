@@ -42,8 +42,7 @@ impl Shard {
         }
         if let Some(i) = var("JOB_COMPLETION_INDEX") {
             let n = count.ok_or("JOB_COMPLETION_INDEX is set: give the number of shards with --shards N")?;
-            let index: u64 = i.parse().map_err(|_| "bad index".to_string())?;
-            return Ok(Some(Self { index, count: n }));
+            return Self::parse(&format!("{i}/{n}")).map(Some);
         }
         Ok(None)
     }
