@@ -21,8 +21,8 @@ fn recorded() -> &'static (PathBuf, Vec<u8>) {
     FILE.get_or_init(|| {
         let mut r = Renderer::new(64, 64, 4).expect("a wgpu adapter (mesa-vulkan-drivers)");
         let task = tasks::by_name("push_buttons").unwrap();
-        let ep = record_episode(task, 3, 0, Split::Train, &DemoConfig { image_size: 64, dense_every: 4 }, &mut r)
-            .unwrap();
+        let ep =
+            record_episode(task, 3, 0, Split::Train, &DemoConfig { image_size: 64, dense_every: 4 }, &mut r).unwrap();
         assert!(ep.success, "{:?}", ep.failure);
         let path = scratch("recorded").join("train_0000_v0_seed_3.mcap");
         write_mcap(&ep, "test", &path).unwrap();
@@ -123,8 +123,16 @@ fn the_sample_stream_reports_a_bad_file_and_goes_on() {
 }
 
 fn kt(args: &[&str]) -> (i32, String, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_kt")).args(args).env("XDG_RUNTIME_DIR", "/tmp").output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_kt"))
+        .args(args)
+        .env("XDG_RUNTIME_DIR", "/tmp")
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
 }
 
 #[test]
@@ -151,7 +159,8 @@ fn kt_train_stops_at_a_bad_demo_unless_told_to_skip_it() {
     assert!(err.contains("skipped:") && err.contains("b.mcap"), "{err}");
     assert!(stdout.contains("1 bad files skipped"), "{stdout}");
     // The checkpoint remembers its task: evaluating it on another task is refused.
-    let (code, _, err) = kt(&["eval", "--task", "open_drawer", "--policy", &format!("transporter:{o}"), "--episodes", "1"]);
+    let (code, _, err) =
+        kt(&["eval", "--task", "open_drawer", "--policy", &format!("transporter:{o}"), "--episodes", "1"]);
     assert_ne!(code, 0);
     assert!(err.contains("trained for task push_buttons, not open_drawer"), "{err}");
     // A demo of another task is refused by name.

@@ -152,11 +152,8 @@ fn structural_mistakes_get_a_plain_sentence() {
 #[test]
 fn deep_nesting_is_refused_without_recursing() {
     let depth = 20_000;
-    let text = format!(
-        "<robot name=\"r\"><link name=\"a\">{}{}</link></robot>",
-        "<x>".repeat(depth),
-        "</x>".repeat(depth)
-    );
+    let text =
+        format!("<robot name=\"r\"><link name=\"a\">{}{}</link></robot>", "<x>".repeat(depth), "</x>".repeat(depth));
     let e = error_of(&text);
     assert!(e.contains("nested more than"), "{e}");
     // Comments, self-closing tags and a `>` inside a quoted value do not count as nesting.

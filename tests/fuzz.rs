@@ -31,10 +31,38 @@ fn runner(default_cases: u32) -> TestRunner {
 
 /// Tokens that break parsers: numbers out of range, markup, and quotes.
 const DICTIONARY: &[&str] = &[
-    "NaN", "inf", "-inf", "1e309", "-0", "0", "-1", "1e-320", "\"", "'", "<", ">", "/>", "</link>", "</joint>",
-    "<link name=\"x\"/>", "<joint name=\"j\" type=\"revolute\">", "<limit lower=\"1\" upper=\"0\"/>", "<geometry/>",
-    "<mesh filename=\"nowhere.stl\"/>", "<origin xyz=\"1 2\"/>", "&amp;", "&#0;", "<!--", "-->", "<![CDATA[", "]]>",
-    "\u{0}", "\u{feff}", "type=\"continuous\"", "<mimic joint=\"j\"/>", "<axis xyz=\"0 0 0\"/>",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e309",
+    "-0",
+    "0",
+    "-1",
+    "1e-320",
+    "\"",
+    "'",
+    "<",
+    ">",
+    "/>",
+    "</link>",
+    "</joint>",
+    "<link name=\"x\"/>",
+    "<joint name=\"j\" type=\"revolute\">",
+    "<limit lower=\"1\" upper=\"0\"/>",
+    "<geometry/>",
+    "<mesh filename=\"nowhere.stl\"/>",
+    "<origin xyz=\"1 2\"/>",
+    "&amp;",
+    "&#0;",
+    "<!--",
+    "-->",
+    "<![CDATA[",
+    "]]>",
+    "\u{0}",
+    "\u{feff}",
+    "type=\"continuous\"",
+    "<mimic joint=\"j\"/>",
+    "<axis xyz=\"0 0 0\"/>",
 ];
 
 #[derive(Debug, Clone)]
@@ -108,7 +136,11 @@ fn assert_sound(m: &harness::model::RobotModel) {
 
 #[test]
 fn fuzz_the_urdf_loader() {
-    let seeds = [scene_file("ur5/ur5.urdf"), scene_file("props/chest_of_drawers.urdf"), scene_file("robotiq_2f85/robotiq_2f85.urdf")];
+    let seeds = [
+        scene_file("ur5/ur5.urdf"),
+        scene_file("props/chest_of_drawers.urdf"),
+        scene_file("robotiq_2f85/robotiq_2f85.urdf"),
+    ];
     let mut r = runner(300);
     r.run(&(0..seeds.len(), prop::collection::vec(edit(), 1..6)), |(s, edits)| {
         let bytes = apply(&seeds[s], &edits);
@@ -180,8 +212,8 @@ fn recorded() -> &'static (PathBuf, Vec<u8>) {
     FILE.get_or_init(|| {
         let mut r = harness::render::Renderer::new(32, 32, 4).expect("a wgpu adapter (mesa-vulkan-drivers)");
         let task = tasks::by_name("push_buttons").unwrap();
-        let ep = record_episode(task, 5, 0, Split::Train, &DemoConfig { image_size: 32, dense_every: 8 }, &mut r)
-            .unwrap();
+        let ep =
+            record_episode(task, 5, 0, Split::Train, &DemoConfig { image_size: 32, dense_every: 8 }, &mut r).unwrap();
         let path = scratch("mcap").join("seed.mcap");
         write_mcap(&ep, "test", &path).unwrap();
         let bytes = std::fs::read(&path).unwrap();
@@ -202,7 +234,9 @@ fn fuzz_the_episode_reader() {
         }
         if let Ok(ep) = parse_episode(path, &damaged) {
             // Accepted only if nothing the reader uses changed.
-            prop_assert!(ep.metadata == original.metadata && ep.frames == original.frames && ep.actions == original.actions);
+            prop_assert!(
+                ep.metadata == original.metadata && ep.frames == original.frames && ep.actions == original.actions
+            );
         }
         Ok(())
     })

@@ -112,11 +112,11 @@ fn build_model(robot: &urdf_rs::Robot, path: &Path, options: &LoadOptions) -> Re
             });
             visuals.push(Visual { origin: pose_of(&v.origin), geometry, rgba: color.unwrap_or(DEFAULT_RGBA) });
         }
-        let visuals = merge_capsules(visuals, |v| (v.origin, &v.geometry, v.rgba), |v, origin, geometry| Visual {
-            origin,
-            geometry,
-            rgba: v.rgba,
-        });
+        let visuals = merge_capsules(
+            visuals,
+            |v| (v.origin, &v.geometry, v.rgba),
+            |v, origin, geometry| Visual { origin, geometry, rgba: v.rgba },
+        );
         let mut collisions = Vec::new();
         for c in &link.collision {
             let geometry = convert_geometry(&c.geometry, path, base_dir, options, &element)?;

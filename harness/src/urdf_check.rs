@@ -21,7 +21,11 @@ pub const MAX_NESTING: usize = 32;
 pub fn read_urdf_text(path: &Path) -> Result<String, LoadError> {
     let bytes = crate::files::read_bounded(path, MAX_URDF_BYTES)?;
     String::from_utf8(bytes).map_err(|e| {
-        LoadError::new(path, "", format!("the file is not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()))
+        LoadError::new(
+            path,
+            "",
+            format!("the file is not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()),
+        )
     })
 }
 
@@ -139,15 +143,20 @@ pub fn check_document(text: &str, path: &Path) -> Result<(), LoadError> {
                     return Err(LoadError::new(path, place(node), format!("has no {attr}=\"...\"")));
                 }
                 None => {}
-                Some(value) => check_numbers(value, count, range).map_err(|problem| {
-                    LoadError::new(path, place(node), format!("{attr}=\"{value}\": {problem}"))
-                })?,
+                Some(value) => check_numbers(value, count, range)
+                    .map_err(|problem| LoadError::new(path, place(node), format!("{attr}=\"{value}\": {problem}")))?,
             }
         }
         if node.has_tag_name("geometry") {
             let shapes: Vec<_> = node.children().filter(|n| n.is_element()).collect();
             match shapes.as_slice() {
-                [] => return Err(LoadError::new(path, place(node), "holds no shape (box, cylinder, sphere, capsule or mesh)")),
+                [] => {
+                    return Err(LoadError::new(
+                        path,
+                        place(node),
+                        "holds no shape (box, cylinder, sphere, capsule or mesh)",
+                    ))
+                }
                 [shape] if !SHAPES.contains(&shape.tag_name().name()) => {
                     return Err(LoadError::new(
                         path,

@@ -371,7 +371,10 @@ impl Expected {
             match episode.metadata.get("split").map(String::as_str) {
                 Some(s) if s == split.name() => {}
                 Some(s) => {
-                    return Err(DemoError::new(Some(path), format!("from the {s} split, not the {} split", split.name())))
+                    return Err(DemoError::new(
+                        Some(path),
+                        format!("from the {s} split, not the {} split", split.name()),
+                    ))
                 }
                 None => return Err(DemoError::new(Some(path), "the episode metadata names no split")),
             }
