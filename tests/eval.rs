@@ -58,7 +58,20 @@ fn the_scripted_oracle_scores_at_least_95_percent_on_every_task() {
     for t in &s.tasks {
         assert_eq!(t.episodes, 20);
         assert!(t.success_rate >= 0.95, "{}: {:.0}% ({:?})", t.task, 100.0 * t.success_rate, t.failures);
-        assert!(t.ci95.0 <= t.success_rate && t.success_rate <= t.ci95.1);
+        // The summary's interval is the Wilson interval of its own counts (19/20 or 20/20 here;
+        // the values are worked out in `wilson_intervals_match_hand_computed_values`).
+        let expected = match t.successes {
+            20 => (0.83887, 1.0),
+            19 => (0.76387, 0.99112),
+            k => panic!("{}: {k} successes of 20 passed the 95% check", t.task),
+        };
+        assert!(
+            (t.ci95.0 - expected.0).abs() < 1e-4 && (t.ci95.1 - expected.1).abs() < 1e-4,
+            "{}: ci95 {:?} for {}/20, expected {expected:?}",
+            t.task,
+            t.ci95,
+            t.successes
+        );
     }
     for f in ["episodes.jsonl", "run.json", "summary.md", "summary.csv", "summary.json", "success.png", "success.svg"] {
         assert!(out.join(f).is_file(), "{f} missing");
@@ -91,15 +104,24 @@ fn two_shards_merged_equal_the_unsharded_run() {
     let s0 = run(&scripted, &tasks, 6, Some(Shard { index: 0, count: 2 }), false, &a);
     run(&scripted, &tasks, 6, Some(Shard { index: 1, count: 2 }), false, &b);
     assert_eq!(s0.tasks[0].episodes, 3);
-    let merged = merge(&[&a, &b], &scratch("merged")).unwrap();
+    let merged = merge(&[&a, &b], &scratch("merged"), false).unwrap();
     assert_eq!(merged, whole);
     // One shard alone, or one shard twice, is not the run: refused, and nothing is written.
     let alone = scratch("alone");
-    let e = merge(&[&a], &alone).unwrap_err();
+    let e = merge(&[&a], &alone, false).unwrap_err();
     assert!(e.contains("6 of the run's 12 episodes") && e.contains("merge every shard"), "{e}");
     assert!(!alone.join("summary.json").exists());
-    let e = merge(&[&a, &b, &a], &scratch("twice")).unwrap_err();
+    let e = merge(&[&a, &b, &a], &scratch("twice"), true).unwrap_err();
     assert!(e.contains("in an earlier folder too"), "{e}");
+    // Asked for, a partial merge is written and says so: which episodes, and how many.
+    let partial = merge(&[&a], &alone, true).unwrap();
+    assert_eq!(partial.missing_episodes.len(), 6);
+    assert_eq!(partial.tasks.iter().map(|t| t.episodes).sum::<usize>(), 6);
+    let md = std::fs::read_to_string(alone.join("summary.md")).unwrap();
+    assert!(md.contains("**Partial**: 6 of the run's 12 episodes are missing"), "{md}");
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(alone.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["missing_episodes"].as_array().unwrap().len(), 6);
+    assert!(merged.missing_episodes.is_empty() && !merged.markdown().contains("Partial"));
 }
 
 #[test]
@@ -209,12 +231,167 @@ fn a_run_killed_midway_and_resumed_gives_the_same_summary() {
     assert_eq!(records.lines().count(), 10);
 }
 
+const SHARD_VARS: [&str; 5] = [
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_COUNT",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_STEP",
+    "JOB_COMPLETION_INDEX",
+];
+/// Tells `shard_from_env_child` the `count` argument to pass (absent: `None`).
+const CHILD_COUNT_VAR: &str = "KT_TEST_SHARD_COUNT";
+const CHILD_PREFIX: &str = "shard_from_env: ";
+
+/// Not a test of its own: `shards_come_from_slurm_or_kubernetes` runs it in a child process
+/// whose environment holds exactly the variables of one case, so no test thread ever sees
+/// the process environment change (and a CI job that runs inside a Slurm array or a
+/// Kubernetes Job does not leak its own variables into the cases).
+#[test]
+#[ignore = "run by shards_come_from_slurm_or_kubernetes in a child process"]
+fn shard_from_env_child() {
+    let count = std::env::var(CHILD_COUNT_VAR).ok().map(|c| c.parse().unwrap());
+    let result = match Shard::from_env(count) {
+        Ok(Some(s)) => serde_json::json!({"shard": [s.index, s.count]}),
+        Ok(None) => serde_json::json!({"none": true}),
+        Err(e) => serde_json::json!({"error": e}),
+    };
+    println!("{CHILD_PREFIX}{result}");
+}
+
+/// `Shard::from_env(count)` with only `vars` set among the shard variables.
+fn shard_from_env(vars: &[(&str, &str)], count: Option<u64>) -> serde_json::Value {
+    let mut cmd = std::process::Command::new(std::env::current_exe().unwrap());
+    cmd.args(["shard_from_env_child", "--exact", "--ignored", "--nocapture", "--test-threads=1"]);
+    for v in SHARD_VARS.iter().chain([&CHILD_COUNT_VAR]) {
+        cmd.env_remove(v);
+    }
+    cmd.envs(vars.iter().copied());
+    if let Some(c) = count {
+        cmd.env(CHILD_COUNT_VAR, c.to_string());
+    }
+    let out = cmd.output().expect("the test binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{vars:?} {count:?}: child failed:\n{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line = stdout
+        .lines()
+        .find_map(|l| l.split_once(CHILD_PREFIX).map(|(_, r)| r))
+        .unwrap_or_else(|| panic!("no result in {stdout}"));
+    serde_json::from_str(line).unwrap()
+}
+
 #[test]
 fn shards_come_from_slurm_or_kubernetes() {
+    let shard = |i: u64, n: u64| serde_json::json!({"shard": [i, n]});
+    let none = serde_json::json!({"none": true});
+    let refused = |v: &serde_json::Value| v.get("error").and_then(|e| e.as_str()).map(String::from);
+    let slurm = |i: &'static str, n: &'static str| [("SLURM_ARRAY_TASK_ID", i), ("SLURM_ARRAY_TASK_COUNT", n)];
+
+    // Neither scheduler: no shard, whatever count says; empty variables count as unset.
+    assert_eq!(shard_from_env(&[], None), none);
+    assert_eq!(shard_from_env(&[], Some(4)), none);
+    assert_eq!(shard_from_env(&[("SLURM_ARRAY_TASK_ID", ""), ("JOB_COMPLETION_INDEX", "")], None), none);
+
+    // Slurm job array: index and count from the environment, every index of the array.
+    for i in 0..4u64 {
+        let id = i.to_string();
+        let mut cmd_vars = vec![("SLURM_ARRAY_TASK_ID", id.as_str()), ("SLURM_ARRAY_TASK_COUNT", "4")];
+        assert_eq!(shard_from_env(&cmd_vars, None), shard(i, 4), "slurm {i}/4");
+        cmd_vars.truncate(1);
+        // Without SLURM_ARRAY_TASK_COUNT the given count is used.
+        assert_eq!(shard_from_env(&cmd_vars, Some(4)), shard(i, 4), "slurm {i} with count 4");
+    }
+    for (vars, what) in [
+        (slurm("4", "4"), "index == count"),
+        (slurm("5", "4"), "index > count"),
+        (slurm("0", "0"), "count 0"),
+        (slurm("x", "4"), "non-numeric index"),
+        (slurm("1", "four"), "non-numeric count"),
+        (slurm("-1", "4"), "negative index"),
+    ] {
+        let r = shard_from_env(&vars, None);
+        assert!(refused(&r).is_some(), "slurm {what}: {r}");
+    }
+    // An index with no count anywhere is refused: unsharded, every array task would run
+    // every episode.
+    let e = refused(&shard_from_env(&[("SLURM_ARRAY_TASK_ID", "2")], None)).expect("an index without a count");
+    assert!(e.contains("SLURM_ARRAY_TASK_COUNT") && e.contains("--shards"), "{e}");
+    // Arrays that start elsewhere than 0, or step: shards are numbered from 0 along the array.
+    let array = |id: &'static str, min: &'static str, step: &'static str| {
+        [
+            ("SLURM_ARRAY_TASK_ID", id),
+            ("SLURM_ARRAY_TASK_COUNT", "8"),
+            ("SLURM_ARRAY_TASK_MIN", min),
+            ("SLURM_ARRAY_TASK_STEP", step),
+        ]
+    };
+    assert_eq!(shard_from_env(&array("1", "1", "1"), None), shard(0, 8), "--array=1-8, first task");
+    assert_eq!(shard_from_env(&array("8", "1", "1"), None), shard(7, 8), "--array=1-8, last task");
+    assert_eq!(shard_from_env(&array("14", "0", "2"), None), shard(7, 8), "--array=0-14:2, last task");
+    assert!(refused(&shard_from_env(&array("3", "0", "2"), None)).is_some(), "an id off the array's step");
+    assert!(refused(&shard_from_env(&array("0", "1", "1"), None)).is_some(), "an id below the array's first");
+
+    // Kubernetes indexed Job: the index from JOB_COMPLETION_INDEX, the count given (--shards).
+    for n in 1..=5u64 {
+        let mut episodes_seen = vec![0; 23];
+        for i in 0..n {
+            let index = i.to_string();
+            let r = shard_from_env(&[("JOB_COMPLETION_INDEX", index.as_str())], Some(n));
+            assert_eq!(r, shard(i, n), "kubernetes {i} of {n}");
+            // The shards of a run partition its episodes, evenly.
+            let s = Shard { index: r["shard"][0].as_u64().unwrap(), count: r["shard"][1].as_u64().unwrap() };
+            let mine: Vec<u64> = (0..episodes_seen.len() as u64).filter(|&e| s.includes(e)).collect();
+            let even = episodes_seen.len() as u64 / n;
+            assert!(mine.len() as u64 == even || mine.len() as u64 == even + 1, "{s:?}: {mine:?}");
+            for e in mine {
+                episodes_seen[e as usize] += 1;
+            }
+        }
+        assert!(episodes_seen.iter().all(|&c| c == 1), "{n} shards cover episodes {episodes_seen:?} times");
+    }
+    let e = refused(&shard_from_env(&[("JOB_COMPLETION_INDEX", "1")], None)).expect("an index without a count");
+    assert!(e.contains("--shards"), "{e}");
+    for (index, count, what) in [("3", 3, "index == count"), ("0", 0, "count 0"), ("abc", 4, "non-numeric index")] {
+        let r = shard_from_env(&[("JOB_COMPLETION_INDEX", index)], Some(count));
+        assert!(refused(&r).is_some(), "kubernetes {what}: {r}");
+    }
+
+    // The command-line form.
     assert_eq!(Shard::parse("1/4").unwrap(), Shard { index: 1, count: 4 });
-    assert!(Shard::parse("4/4").is_err() && Shard::parse("x").is_err());
-    let s = Shard { index: 1, count: 3 };
-    assert_eq!((0..9).filter(|&i| s.includes(i)).collect::<Vec<_>>(), vec![1, 4, 7]);
+    assert!(Shard::parse("4/4").is_err() && Shard::parse("0/0").is_err() && Shard::parse("x").is_err());
+}
+
+/// 95% Wilson score intervals worked out by hand, z = 1.959964 (z^2 = 3.841459):
+///   centre = (p + z^2/2n) / (1 + z^2/n),  half = z sqrt(p(1-p)/n + z^2/4n^2) / (1 + z^2/n).
+/// - 8/10: centre = (0.8 + 0.192073) / 1.384146 = 0.716742,
+///   half = 1.959964 * sqrt(0.016 + 0.009604) / 1.384146 = 0.226576 -> [0.49017, 0.94332];
+/// - 0/10: centre = half = 0.192073 / 1.384146 = 0.138765 -> [0, 0.27753];
+/// - 10/10: by symmetry with 0/10 -> [0.72247, 1];
+/// - 50/100: centre 0.5, half = 1.959964 * sqrt(0.0025 + 0.000096) / 1.038415 = 0.096169
+///   -> [0.40383, 0.59617];
+/// - 19/20: centre = (0.95 + 0.096037) / 1.192073 = 0.877495, half = 1.959964 *
+///   sqrt(0.002375 + 0.002401) / 1.192073 = 0.113623 -> [0.76387, 0.99112];
+/// - 20/20: by symmetry with 0/20, centre = half = 0.096037 / 1.192073 -> [0.83887, 1].
+#[test]
+fn wilson_intervals_match_hand_computed_values() {
+    use harness::eval::stats::wilson95;
+    for (k, n, lo, hi) in [
+        (8, 10, 0.49017, 0.94332),
+        (0, 10, 0.0, 0.27753),
+        (10, 10, 0.72247, 1.0),
+        (50, 100, 0.40383, 0.59617),
+        (19, 20, 0.76387, 0.99112),
+        (20, 20, 0.83887, 1.0),
+    ] {
+        let (l, h) = wilson95(k, n);
+        assert!((l - lo).abs() < 1e-4 && (h - hi).abs() < 1e-4, "{k}/{n}: [{l}, {h}], expected [{lo}, {hi}]");
+        assert!((0.0..=1.0).contains(&l) && (0.0..=1.0).contains(&h));
+    }
+    // No trials: nothing is known.
+    assert_eq!(wilson95(0, 0), (0.0, 1.0));
 }
 
 #[test]

@@ -31,14 +31,29 @@ impl Shard {
         Ok(Self { index, count })
     }
 
-    /// From a Slurm job array (`SLURM_ARRAY_TASK_ID`, `SLURM_ARRAY_TASK_COUNT`) or a
-    /// Kubernetes indexed Job (`JOB_COMPLETION_INDEX`, with `count` given).
+    /// From a Slurm job array (`SLURM_ARRAY_TASK_ID`, `SLURM_ARRAY_TASK_COUNT`, and the
+    /// array's first index and step, `SLURM_ARRAY_TASK_MIN` / `_STEP`, so `--array=1-8` or
+    /// `--array=0-14:2` number their shards from 0) or a Kubernetes indexed Job
+    /// (`JOB_COMPLETION_INDEX`, with `count` given). An index without a count is refused: the
+    /// run would otherwise do every episode in every array task.
     pub fn from_env(count: Option<u64>) -> Result<Option<Self>, String> {
         let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
-        if let (Some(i), Some(n)) =
-            (var("SLURM_ARRAY_TASK_ID"), var("SLURM_ARRAY_TASK_COUNT").or(count.map(|c| c.to_string())))
-        {
-            return Self::parse(&format!("{i}/{n}")).map(Some);
+        if let Some(id) = var("SLURM_ARRAY_TASK_ID") {
+            let n = var("SLURM_ARRAY_TASK_COUNT").or(count.map(|c| c.to_string())).ok_or(
+                "SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not: give the number of shards with --shards N",
+            )?;
+            let number = |key: &str, v: &str| {
+                v.trim().parse::<u64>().map_err(|_| format!("{key}=\"{v}\" is not a whole number"))
+            };
+            let id = number("SLURM_ARRAY_TASK_ID", &id)?;
+            let min = var("SLURM_ARRAY_TASK_MIN").map_or(Ok(0), |v| number("SLURM_ARRAY_TASK_MIN", &v))?;
+            let step = var("SLURM_ARRAY_TASK_STEP").map_or(Ok(1), |v| number("SLURM_ARRAY_TASK_STEP", &v))?;
+            if id < min || step == 0 || (id - min) % step != 0 {
+                return Err(format!(
+                    "SLURM_ARRAY_TASK_ID {id} is not on the array's grid (first index {min}, step {step})"
+                ));
+            }
+            return Self::parse(&format!("{}/{n}", (id - min) / step)).map(Some);
         }
         if let Some(i) = var("JOB_COMPLETION_INDEX") {
             let n = count.ok_or("JOB_COMPLETION_INDEX is set: give the number of shards with --shards N")?;
