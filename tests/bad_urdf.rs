@@ -114,6 +114,7 @@ fn numbers_out_of_range_are_refused() {
         (12, r#"velocity="2""#, r#"velocity="-2""#, "velocity"),
         (12, r#"effort="10""#, r#"effort="-10""#, "effort"),
         (13, r#"damping="0.1""#, r#"damping="-0.1""#, "damping"),
+        (4, r#"ixx="0.1""#, r#"ixx="-0.1""#, "ixx"),
         (5, r#"size="0.1 0.1 0.1""#, r#"size="0.1 0 0.1""#, "size"),
         (6, r#"radius="0.05""#, r#"radius="-0.05""#, "radius"),
         (1, r#"rgba="1 0 0 1""#, r#"rgba="1 0 0 2""#, "rgba"),

@@ -76,12 +76,13 @@ fn numeric_attributes(tag: &str) -> &'static [(&'static str, usize, Range, bool)
         ],
         "mass" => &[("value", 1, NonNegative, true)],
         "inertia" => &[
-            ("ixx", 1, Finite, false),
+            // A principal moment cannot be negative; products of inertia can.
+            ("ixx", 1, NonNegative, false),
             ("ixy", 1, Finite, false),
             ("ixz", 1, Finite, false),
-            ("iyy", 1, Finite, false),
+            ("iyy", 1, NonNegative, false),
             ("iyz", 1, Finite, false),
-            ("izz", 1, Finite, false),
+            ("izz", 1, NonNegative, false),
         ],
         "box" => &[("size", 3, Positive, true)],
         "cylinder" | "capsule" => &[("radius", 1, Positive, true), ("length", 1, Positive, true)],

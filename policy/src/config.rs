@@ -162,6 +162,12 @@ impl KeyframeTransporterConfig {
         let value: serde_json::Value =
             serde_json::from_slice(&bytes).map_err(|e| at(format!("not valid JSON: {e}")))?;
         let object = value.as_object().ok_or_else(|| at("expected a JSON object of config keys".into()))?;
+        // serde_json keeps the last of two equal keys; a file that sets one twice is refused.
+        if let Ok(TopKeys(keys)) = serde_json::from_slice::<TopKeys>(&bytes) {
+            if let Some(k) = keys.iter().enumerate().find_map(|(i, k)| keys[..i].contains(k).then_some(k)) {
+                return Err(at(format!("key \"{k}\" is given twice")));
+            }
+        }
         for (key, v) in object {
             let Some((_, kind)) = KEYS.iter().find(|(k, _)| k == key) else {
                 let known: Vec<&str> = KEYS.iter().map(|(k, _)| *k).collect();
@@ -188,6 +194,30 @@ impl KeyframeTransporterConfig {
         let config: Self = serde_json::from_value(value).map_err(|e| at(e.to_string()))?;
         config.validate().map_err(at)?;
         Ok(config)
+    }
+}
+
+/// The keys of a JSON object in file order, duplicates kept.
+struct TopKeys(Vec<String>);
+
+impl<'de> serde::Deserialize<'de> for TopKeys {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Keys;
+        impl<'de> serde::de::Visitor<'de> for Keys {
+            type Value = TopKeys;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a JSON object")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<TopKeys, A::Error> {
+                let mut keys = Vec::new();
+                while let Some(k) = map.next_key::<String>()? {
+                    map.next_value::<serde::de::IgnoredAny>()?;
+                    keys.push(k);
+                }
+                Ok(TopKeys(keys))
+            }
+        }
+        d.deserialize_map(Keys)
     }
 }
 

@@ -69,6 +69,10 @@ fn bad_config_values_name_their_key() {
     unknown["scene_resolution"] = 24.into();
     let e = load_json(&dir, "unknown.json", &unknown.to_string()).unwrap_err();
     assert!(e.contains("unknown key \"scene_resolution\""), "{e}");
+    let twice = base.to_string().replacen("\"levels\":2", "\"levels\":2,\"levels\":1", 1);
+    assert!(twice.contains("\"levels\":1"), "{twice}");
+    let e = load_json(&dir, "twice.json", &twice).unwrap_err();
+    assert!(e.contains("key \"levels\" is given twice"), "{e}");
     let mut missing = base.clone();
     missing.as_object_mut().unwrap().remove("scene_res");
     assert!(load_json(&dir, "m.json", &missing.to_string()).unwrap_err().contains("missing key \"scene_res\""));
