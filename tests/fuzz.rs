@@ -3,7 +3,8 @@
 //! (byte flips, cuts, splices, tokens from a dictionary of what breaks parsers) and checks that
 //! the reader never panics, and that whatever it accepts is sound.
 //!
-//! CI runs a few hundred cases per target, from a fixed seed. A longer run: `FUZZ_CASES=20000
+//! The test suite runs 3,000 to 20,000 cases per target (about ten seconds in all), from a fixed
+//! seed. A longer run: `FUZZ_CASES=20000
 //! FUZZ_SEED=7 cargo test --release --test fuzz`; a failing case is printed by proptest, minimised, and belongs in a test. With
 //! `FUZZ_LAST=FILE` the episode target writes each input to FILE first, so an abort, which no
 //! test harness can catch, leaves the input that caused it.
@@ -141,7 +142,7 @@ fn fuzz_the_urdf_loader() {
         scene_file("props/chest_of_drawers.urdf"),
         scene_file("robotiq_2f85/robotiq_2f85.urdf"),
     ];
-    let mut r = runner(300);
+    let mut r = runner(20_000);
     r.run(&(0..seeds.len(), prop::collection::vec(edit(), 1..6)), |(s, edits)| {
         let bytes = apply(&seeds[s], &edits);
         let text = String::from_utf8_lossy(&bytes);
@@ -182,7 +183,7 @@ fn fuzz_the_mesh_loader() {
         ("stl", b"solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n".to_vec()),
         ("obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\nf 2 3 4\n".to_vec()),
     ];
-    let mut r = runner(300);
+    let mut r = runner(5_000);
     let n = std::cell::Cell::new(0u64);
     r.run(&(0..seeds.len(), prop::collection::vec(edit(), 1..5)), |(s, edits)| {
         let (ext, seed) = &seeds[s];
@@ -225,7 +226,7 @@ fn recorded() -> &'static (PathBuf, Vec<u8>) {
 fn fuzz_the_episode_reader() {
     let (path, bytes) = recorded();
     let original = parse_episode(path, bytes).unwrap();
-    let mut r = runner(200);
+    let mut r = runner(3_000);
     r.run(&prop::collection::vec(edit(), 1..4), |edits| {
         let damaged = apply(bytes, &edits);
         // An abort (a failed allocation) cannot be caught; FUZZ_LAST keeps the input it died on.
@@ -247,7 +248,7 @@ fn fuzz_the_episode_reader() {
 fn fuzz_the_config_parser() {
     let dir = scratch("config");
     let seed = serde_json::to_vec_pretty(&policy::KeyframeTransporterConfig::cpu_small()).unwrap();
-    let mut r = runner(500);
+    let mut r = runner(10_000);
     r.run(&prop::collection::vec(edit(), 1..5), |edits| {
         let file = dir.join("c.json");
         std::fs::write(&file, apply(&seed, &edits)).unwrap();

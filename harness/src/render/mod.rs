@@ -118,7 +118,8 @@ impl Renderer {
         })?;
         let info = adapter.get_info();
         let limits = adapter.limits();
-        if width * slots > limits.max_texture_dimension_2d || height > limits.max_texture_dimension_2d {
+        let max = limits.max_texture_dimension_2d as u64;
+        if width as u64 * slots as u64 > max || height as u64 > max {
             return Err(RenderError(format!(
                 "{slots} cameras of {width}x{height} exceed the adapter's {} pixel texture limit",
                 limits.max_texture_dimension_2d
