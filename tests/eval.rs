@@ -110,6 +110,7 @@ fn two_shards_merged_equal_the_unsharded_run() {
     let alone = scratch("alone");
     let e = merge(&[&a], &alone, false).unwrap_err();
     assert!(e.contains("6 of the run's 12 episodes") && e.contains("merge every shard"), "{e}");
+    assert!(e.contains(&a.join("episodes.jsonl").display().to_string()), "the folders are not named: {e}");
     assert!(!alone.join("summary.json").exists());
     let e = merge(&[&a, &b, &a], &scratch("twice"), true).unwrap_err();
     assert!(e.contains("in an earlier folder too"), "{e}");

@@ -396,41 +396,29 @@ fn verify_checksums(dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// The first parameter tensor holding a NaN or an infinity, by path.
-pub fn first_non_finite_param(model: &KeyframeTransporter) -> Option<String> {
-    #[derive(Default)]
-    struct Finite {
-        path: Vec<String>,
-        bad: Option<String>,
-    }
-    impl ModuleVisitor for Finite {
-        fn enter_module(&mut self, name: &str, _: &str) {
-            self.path.push(name.to_string());
-        }
-        fn exit_module(&mut self, _: &str, _: &str) {
-            self.path.pop();
-        }
-        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
-            if self.bad.is_none() {
-                let values: Vec<f32> = p.val().into_data().convert::<f32>().try_into_vec::<f32>().unwrap_or_default();
-                if values.iter().any(|v| !v.is_finite()) {
-                    self.bad = Some(self.path.join("."));
-                }
-            }
-        }
-    }
-    let mut v = Finite::default();
-    model.visit(&mut v);
-    v.bad
-}
-
-#[derive(Default)]
-struct Shapes {
+/// Visits every float parameter with its dotted path.
+struct ByPath<F: FnMut(&str, &dyn ParamView)> {
     path: Vec<String>,
-    out: Vec<(String, Vec<usize>)>,
+    visit: F,
 }
 
-impl ModuleVisitor for Shapes {
+/// What a visitor reads of one parameter, whatever its rank.
+trait ParamView {
+    fn shape(&self) -> Vec<usize>;
+    fn all_finite(&self) -> bool;
+}
+
+impl<const D: usize> ParamView for Param<Tensor<D>> {
+    fn shape(&self) -> Vec<usize> {
+        self.lazy_shape().to_vec()
+    }
+    fn all_finite(&self) -> bool {
+        let values: Vec<f32> = self.val().into_data().convert::<f32>().try_into_vec::<f32>().unwrap_or_default();
+        values.iter().all(|v| v.is_finite())
+    }
+}
+
+impl<F: FnMut(&str, &dyn ParamView)> ModuleVisitor for ByPath<F> {
     fn enter_module(&mut self, name: &str, _: &str) {
         self.path.push(name.to_string());
     }
@@ -438,15 +426,30 @@ impl ModuleVisitor for Shapes {
         self.path.pop();
     }
     fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
-        self.out.push((self.path.join("."), p.lazy_shape().to_vec()));
+        (self.visit)(&self.path.join("."), p);
     }
+}
+
+fn visit_params(model: &KeyframeTransporter, visit: impl FnMut(&str, &dyn ParamView)) {
+    model.visit(&mut ByPath { path: Vec::new(), visit });
+}
+
+/// The first parameter tensor holding a NaN or an infinity, by path.
+pub fn first_non_finite_param(model: &KeyframeTransporter) -> Option<String> {
+    let mut bad = None;
+    visit_params(model, |path, p| {
+        if bad.is_none() && !p.all_finite() {
+            bad = Some(path.to_string());
+        }
+    });
+    bad
 }
 
 /// Every parameter tensor's path and shape.
 pub fn param_shapes(model: &KeyframeTransporter) -> Vec<(String, Vec<usize>)> {
-    let mut v = Shapes::default();
-    model.visit(&mut v);
-    v.out
+    let mut out = Vec::new();
+    visit_params(model, |path, p| out.push((path.to_string(), p.shape())));
+    out
 }
 
 /// A synthetic problem whose answer is known: a scene of random coloured boxes, and an in-hand

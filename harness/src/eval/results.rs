@@ -361,9 +361,10 @@ pub fn merge(dirs: &[&Path], out: &Path, allow_partial: bool) -> Result<Summary,
         .collect();
     if !missing.is_empty() && !allow_partial {
         return Err(format!(
-            "{} of the run's {} episodes are in none of the folders (first: {}): merge every shard, or pass --allow-partial",
+            "{} of the run's {} episodes are in none of the folders {} (first: {}): merge every shard, or pass --allow-partial",
             missing.len(),
             run.tasks.len() as u64 * run.episodes,
+            dirs.iter().map(|d| d.join("episodes.jsonl").display().to_string()).collect::<Vec<_>>().join(", "),
             missing.iter().take(5).cloned().collect::<Vec<_>>().join(", ")
         ));
     }
