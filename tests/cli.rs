@@ -161,3 +161,32 @@ fn an_installed_kt_finds_its_scenes_without_the_source_tree() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("ur5.urdf"), "{}", String::from_utf8_lossy(&out.stderr));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn bad_counts_and_task_lists_are_refused_by_name() {
+    let out = std::env::temp_dir().join(format!("kt-cli-flags-{}", std::process::id()));
+    let o = out.to_str().unwrap();
+    for (args, expected) in [
+        (
+            vec!["eval", "--task", "push_buttons,push_buttons", "--episodes", "1", "--out", o],
+            "names push_buttons twice",
+        ),
+        (vec!["eval", "--task", "push_buttons", "--episodes", "0", "--out", o], "--episodes must be at least 1"),
+        (
+            vec!["eval", "--task", "push_buttons", "--episodes", "1", "--shards", "0", "--out", o],
+            "--shards must be at least 1",
+        ),
+        (
+            vec!["eval", "--task", "push_buttons", "--episodes", "1", "--jobs", "0", "--out", o],
+            "--jobs must be at least 1",
+        ),
+        (vec!["demos", "--task", "push_buttons", "--episodes", "0", "--out", o], "--episodes must be at least 1"),
+        (vec!["robot", "--fk", "nan"], "outside the limits"),
+    ] {
+        let (code, _, err) = kt(&args);
+        assert_ne!(code, 0, "{args:?} was accepted");
+        assert!(err.contains(expected), "{args:?}: expected \"{expected}\" in: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    assert!(!out.join("episodes.jsonl").exists(), "a refused run wrote episodes");
+}
