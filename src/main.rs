@@ -167,7 +167,8 @@ enum Command {
 
 #[derive(Subcommand)]
 enum ResultsWhat {
-    /// Merge shard folders into one summary.
+    /// Merge result folders (the shards of a run, runs of different tasks, or both) into one
+    /// summary.
     Merge {
         dirs: Vec<PathBuf>,
         #[arg(long)]

@@ -126,6 +126,39 @@ fn two_shards_merged_equal_the_unsharded_run() {
 }
 
 #[test]
+fn runs_of_different_tasks_merge_into_one_table() {
+    let both: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap(), tasks::by_name("close_jar").unwrap()];
+    let whole = run(&scripted, &both, 4, None, false, &scratch("both"));
+    let (p, c) = (scratch("only_push"), scratch("only_jar"));
+    run(&scripted, &both[..1], 4, None, false, &p);
+    // One task's run itself sharded: the merge takes shards and task runs together.
+    let (c0, c1) = (scratch("jar0"), scratch("jar1"));
+    run(&scripted, &both[1..], 4, Some(Shard { index: 0, count: 2 }), false, &c0);
+    run(&scripted, &both[1..], 4, Some(Shard { index: 1, count: 2 }), false, &c1);
+    let merged = merge(&[&p, &c0, &c1], &c, false).unwrap();
+    assert_eq!(merged, whole);
+    assert_eq!(merged.run.tasks, ["push_buttons", "close_jar"]);
+    // A task in two folders is an episode given twice; a run of another length is another run.
+    let e = merge(&[&p, &c0, &c1, &p], &scratch("twice_task"), false).unwrap_err();
+    assert!(e.contains("in an earlier folder too"), "{e}");
+    let short = scratch("short");
+    run(&scripted, &both[1..], 3, None, false, &short);
+    let e = merge(&[&p, &short], &scratch("mixed"), false).unwrap_err();
+    assert!(e.contains("a different run"), "{e}");
+    // Missing a task's shard is incomplete, as for one task.
+    let e = merge(&[&p, &c0], &scratch("holey"), false).unwrap_err();
+    assert!(e.contains("2 of the run's 8 episodes"), "{e}");
+    // Per-task checkpoints have per-task configs: the merged run keeps each task's.
+    let mut info: serde_json::Value = serde_json::from_slice(&std::fs::read(p.join("run.json")).unwrap()).unwrap();
+    info["config"] = serde_json::json!({ "scene_res": 24 });
+    std::fs::write(p.join("run.json"), info.to_string()).unwrap();
+    let merged = merge(&[&p, &c0, &c1], &scratch("configs"), false).unwrap();
+    assert_eq!(merged.run.config["per_task"]["push_buttons"]["scene_res"], 24);
+    assert_eq!(merged.run.config["per_task"]["close_jar"], whole.run.config);
+    assert_eq!(merged.tasks, whole.tasks);
+}
+
+#[test]
 fn records_that_do_not_belong_to_the_run_are_refused_naming_the_line() {
     let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
     let out = scratch("foreign");

@@ -306,38 +306,52 @@ pub fn append_record(path: &Path, r: &EpisodeRecord) -> std::io::Result<()> {
     f.sync_data()
 }
 
-/// Merges the episode files of shard folders into `out` and writes its summary. The runs
-/// must agree on what was run (policy, tasks, seeds), no episode may come twice, and every
-/// episode of the run must be there unless `allow_partial`, which marks the summary partial.
+/// Merges the episode files of result folders into `out` and writes its summary: the shards
+/// of one run, or runs of different tasks (as a per-task policy writes, one folder per task),
+/// or both. The folders must agree on how they ran (policy, episodes per task, seeds, split,
+/// variation, table rule); the merged run holds every task of any folder, in the order they
+/// first appear. No episode may come twice, and every episode of every task must be there
+/// unless `allow_partial`, which marks the summary partial. Configs that differ between tasks
+/// are kept per task (`{"per_task": {task: config}}`).
 pub fn merge(dirs: &[&Path], out: &Path, allow_partial: bool) -> Result<Summary, String> {
     let mut run: Option<RunInfo> = None;
+    let mut configs: Vec<(String, serde_json::Value)> = Vec::new();
     let mut records: BTreeMap<(String, u64), EpisodeRecord> = BTreeMap::new();
     for d in dirs {
         let info: RunInfo = crate::files::read_result_text(&d.join("run.json"))
             .map_err(|e| format!("{}: cannot read run.json: {e}", d.display()))
             .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: run.json: {e}", d.display())))?;
-        if let Some(r) = &run {
-            if (&r.policy, &r.tasks, r.episodes, r.base_seed, &r.split, &r.variation, r.ignore_collisions_skips_table)
-                != (
-                    &info.policy,
-                    &info.tasks,
-                    info.episodes,
-                    info.base_seed,
-                    &info.split,
-                    &info.variation,
-                    info.ignore_collisions_skips_table,
-                )
-            {
+        let how = |r: &RunInfo| {
+            (
+                r.policy.clone(),
+                r.episodes,
+                r.base_seed,
+                r.split.clone(),
+                r.variation.clone(),
+                r.ignore_collisions_skips_table,
+            )
+        };
+        match &mut run {
+            Some(r) if how(r) != how(&info) => {
                 return Err(format!(
-                    "{}: a different run (policy, tasks or seeds differ from the first folder's)",
+                    "{}: a different run (policy, episodes, seeds, split or variation differ from the first folder's)",
                     d.display()
                 ));
             }
-        } else {
-            run = Some(info);
+            Some(r) => {
+                for t in &info.tasks {
+                    if !r.tasks.contains(t) {
+                        r.tasks.push(t.clone());
+                    }
+                }
+            }
+            None => run = Some(info.clone()),
+        }
+        for t in &info.tasks {
+            configs.push((t.clone(), info.config.clone()));
         }
         let path = d.join("episodes.jsonl");
-        for r in read_run_records(&path, run.as_ref().expect("set above"))? {
+        for r in read_run_records(&path, &info)? {
             let key = (r.task.clone(), r.index);
             if records.contains_key(&key) {
                 return Err(format!(
@@ -350,7 +364,11 @@ pub fn merge(dirs: &[&Path], out: &Path, allow_partial: bool) -> Result<Summary,
             records.insert(key, r);
         }
     }
-    let run = run.ok_or("no folders to merge")?;
+    let mut run = run.ok_or("no folders to merge")?;
+    if configs.iter().any(|(_, c)| *c != configs[0].1) {
+        let per_task: serde_json::Map<String, serde_json::Value> = configs.into_iter().collect();
+        run.config = serde_json::json!({ "per_task": per_task });
+    }
     // A merge is the whole run: a summary that promises more episodes than it holds would lie.
     let missing: Vec<String> = run
         .tasks
