@@ -69,6 +69,12 @@ def write(path, data):
     return path
 
 
+def local(text, work):
+    """Text with this machine's paths taken out: the work folder as WORK, the repository as
+    paths relative to its root."""
+    return text.replace(str(work), "WORK").replace(str(REPO) + "/", "")
+
+
 # ---------------------------------------------------------------- running and classifying
 
 def limits():
@@ -685,9 +691,9 @@ def main():
         outcome, msg, note = classify(c, rc, timed_out, secs, out, err)
         note = "; ".join(x for x in (c.note, note) if x)
         results.append({"class": c.cls, "name": c.name, "expected": c.expected, "outcome": outcome,
-                        "exit_code": rc, "seconds": round(secs, 3), "note": note.replace(str(work), "WORK"),
-                        "stderr_first_line": msg[:300].replace(str(work), "WORK"),
-                        "command": " ".join(["kt"] + [str(x) for x in c.args]).replace(str(work), "WORK")})
+                        "exit_code": rc, "seconds": round(secs, 3), "note": local(note, work),
+                        "stderr_first_line": local(msg[:300], work),
+                        "command": local(" ".join(["kt"] + [str(x) for x in c.args]), work)})
         print(f"[{i + 1}/{len(cases)}] {c.cls:6} {c.name:40} {outcome:16} exit {rc:4} {secs:6.1f} s  {msg[:90]}",
               flush=True)
     summary = summarize(results)

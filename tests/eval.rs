@@ -158,13 +158,20 @@ fn runs_of_different_tasks_merge_into_one_table() {
     assert_eq!(merged.tasks, whole.tasks);
 }
 
-#[test]
-fn records_that_do_not_belong_to_the_run_are_refused_naming_the_line() {
+/// A scripted run of 3 push_buttons episodes in a fresh folder: its tasks, the folder, its
+/// episodes.jsonl and that file's text.
+fn three_push_buttons_episodes(name: &str) -> (Vec<Arc<dyn Task>>, std::path::PathBuf, std::path::PathBuf, String) {
     let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
-    let out = scratch("foreign");
+    let out = scratch(name);
     run(&scripted, &tasks, 3, None, false, &out);
     let path = out.join("episodes.jsonl");
     let text = std::fs::read_to_string(&path).unwrap();
+    (tasks, out, path, text)
+}
+
+#[test]
+fn records_that_do_not_belong_to_the_run_are_refused_naming_the_line() {
+    let (tasks, out, path, text) = three_push_buttons_episodes("foreign");
     let resume = BatchOptions { episodes: 3, resume: true, ..Default::default() };
     let rec: serde_json::Value = serde_json::from_str(text.lines().nth(1).unwrap()).unwrap();
     for (what, edit, expected) in [
@@ -455,11 +462,7 @@ fn any_number_of_workers_gives_the_same_records_and_summary() {
 
 #[test]
 fn a_damaged_record_line_is_an_error_naming_file_and_line() {
-    let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
-    let out = scratch("damaged");
-    run(&scripted, &tasks, 3, None, false, &out);
-    let path = out.join("episodes.jsonl");
-    let text = std::fs::read_to_string(&path).unwrap();
+    let (tasks, out, path, text) = three_push_buttons_episodes("damaged");
     let lines: Vec<&str> = text.lines().collect();
     let resume = BatchOptions { episodes: 3, resume: true, ..Default::default() };
     for (what, damaged, line) in [

@@ -33,8 +33,9 @@ pub struct PropModel {
 
 impl PropModel {
     pub fn load(path: &Path) -> Result<Self, LoadError> {
-        let model = crate::urdf::load_urdf(path, &Default::default())?;
+        // Read once: the model and the springs (a prop extension) come from the same text.
         let text = crate::urdf_check::read_urdf_text(path)?;
+        let model = crate::urdf::load_urdf_str(&text, path, &Default::default())?;
         let doc =
             roxmltree::Document::parse(&text).map_err(|e| LoadError::new(path, "", format!("malformed XML: {e}")))?;
         let mut springs = HashMap::new();
