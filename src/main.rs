@@ -211,6 +211,18 @@ enum BenchWhat {
         #[arg(long, default_value = "0")]
         variation: String,
     },
+    /// Steps per second of the episode loop (the scripted oracle through `Env::step`), with
+    /// rendering off and on: the figures the Python package's `python -m kt.bench` compares.
+    Env {
+        /// Test episodes per task.
+        #[arg(long, default_value_t = 10)]
+        episodes: u64,
+        #[arg(long, default_value_t = 128)]
+        size: u32,
+        /// Task names, comma separated (default: every task).
+        #[arg(long, value_delimiter = ',')]
+        task: Vec<String>,
+    },
     /// IK, collision checks, planning and physics stepping.
     World {
         /// Planning problems (seeds) to time.
@@ -308,6 +320,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Train { task, demos, config, steps, out, resume, seed, skip_bad } => {
             train(&task, &demos, &config, TrainRun { steps, out: &out, resume, seed, skip_bad })
         }
+        Command::Bench { what: BenchWhat::Env { episodes, size, task } } => bench_env(episodes.max(1), size, &task),
         Command::Bench { what: BenchWhat::World { plans } } => {
             let rows = harness::bench::world_benchmarks(plans.max(1), &mut |stage| eprintln!("running: {stage}"))?;
             print!("{}", harness::bench::format_table(&rows));
@@ -615,6 +628,38 @@ fn bench_tasks(seeds: u64, names: &[String], variations: harness::eval::Variatio
     Ok(ExitCode::SUCCESS)
 }
 
+fn bench_env(episodes: u64, size: u32, names: &[String]) -> Result<ExitCode> {
+    let list: Vec<_> = if names.is_empty() {
+        tasks::all()
+    } else {
+        names.iter().map(|n| tasks::by_name(n)).collect::<Result<_, _>>()?
+    };
+    if size == 0 || size > 2048 {
+        bail!("--size {size}: expected 1 to 2048");
+    }
+    let mut rows = Vec::new();
+    for render in [false, true] {
+        let (mut steps, mut seconds) = (0usize, 0.0f64);
+        for task in &list {
+            let r = harness::bench::env_step_rate(task.clone(), episodes, render, size)?;
+            steps += r.steps;
+            seconds += r.seconds;
+            rows.push(harness::bench::BenchRow {
+                name: format!("{} rendering {}", task.name(), if render { "on" } else { "off" }),
+                value: format!("{:.1} steps/s", r.steps as f64 / r.seconds.max(1e-9)),
+                detail: format!("{} steps in {:.2} s, {}/{episodes} successes", r.steps, r.seconds, r.successes),
+            });
+        }
+        rows.push(harness::bench::BenchRow {
+            name: format!("all rendering {}", if render { "on" } else { "off" }),
+            value: format!("{:.1} steps/s", steps as f64 / seconds.max(1e-9)),
+            detail: format!("{steps} steps in {seconds:.2} s, {size}x{size} images, one core"),
+        });
+    }
+    print!("{}", harness::bench::format_table(&rows));
+    Ok(ExitCode::SUCCESS)
+}
+
 /// The commit this program was built from (with `-dirty` if the tree had uncommitted changes).
 fn git_commit() -> String {
     env!("KT_GIT_COMMIT").to_string()
@@ -631,8 +676,7 @@ fn demos(
     dense_every: usize,
     size: u32,
 ) -> Result<ExitCode> {
-    use harness::demo::{record_episode, write_mcap, DemoConfig, Split};
-    use rayon::prelude::*;
+    use harness::demo::{record_demos, DemoBatch, DemoConfig, Split};
     let task = tasks::by_name(name)?;
     if episodes == 0 {
         bail!("--episodes must be at least 1");
@@ -641,30 +685,15 @@ fn demos(
     if dense_every == 0 || size == 0 {
         bail!("--dense-every and --size must be positive");
     }
-    let dir = out.join(name);
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    // Leftovers of an interrupted run are never complete files.
-    for entry in std::fs::read_dir(&dir)?.flatten() {
-        if entry.path().to_string_lossy().ends_with(".partial") {
-            let _ = std::fs::remove_file(entry.path());
-        }
-    }
-    let config = DemoConfig { image_size: size, dense_every };
-    let commit = git_commit();
-    if let harness::eval::Variations::One(v) = variations {
-        if v >= task.variation_count() {
-            bail!("{name} has variations 0 to {} (got {v})", task.variation_count() - 1);
-        }
-    }
-    let jobs: Vec<(u64, u64, usize, PathBuf)> = (0..episodes)
-        .map(|i| {
-            let s = split.episode_seed(seed, i);
-            let v = variations.of_episode(task.as_ref(), i);
-            (i, s, v, dir.join(format!("{}_{:04}_v{v}_seed_{s}.mcap", split.name(), i)))
-        })
-        .collect();
-    let (existing, pending): (Vec<_>, Vec<_>) = jobs.into_iter().partition(|(_, _, _, p)| p.exists());
-    let bar = indicatif::ProgressBar::new(pending.len() as u64);
+    let batch = DemoBatch {
+        episodes,
+        base_seed: seed,
+        split,
+        variations,
+        config: DemoConfig { image_size: size, dense_every },
+        git_commit: git_commit(),
+    };
+    let bar = indicatif::ProgressBar::new(episodes);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
             "{prefix} [{bar:30}] {pos}/{len} episodes, {elapsed_precise} elapsed, eta {eta}",
@@ -673,53 +702,26 @@ fn demos(
         .progress_chars("=> "),
     );
     bar.set_prefix(name.to_string());
-    thread_local! {
-        static RENDERER: std::cell::RefCell<Option<harness::render::Renderer>> = const { std::cell::RefCell::new(None) };
-    }
-    let t = Instant::now();
-    let results: Vec<(u64, u64, Result<u64, String>)> = pending
-        .par_iter()
-        .map(|(i, s, v, path)| {
-            let r = RENDERER.with(|cell| -> Result<u64, String> {
-                let mut slot = cell.borrow_mut();
-                if slot.is_none() {
-                    *slot = Some(harness::render::Renderer::new(size, size, 4).map_err(|e| e.to_string())?);
-                }
-                let renderer = slot.as_mut().expect("renderer just made");
-                let ep = record_episode(task.clone(), *s, *v, split, &config, renderer).map_err(|e| e.to_string())?;
-                if !ep.success {
-                    return Err(ep.failure.unwrap_or_else(|| "failed".into()));
-                }
-                write_mcap(&ep, &commit, path).map_err(|e| format!("writing {}: {e}", path.display()))
-            });
-            bar.inc(1);
-            (*i, *s, r)
-        })
-        .collect();
+    let report = record_demos(task, &batch, out, &|| bar.inc(1)).map_err(anyhow::Error::msg)?;
     bar.finish_and_clear();
-    let wall = t.elapsed().as_secs_f64();
-    let written: Vec<u64> = results.iter().filter_map(|r| r.2.as_ref().ok().copied()).collect();
-    let failed: Vec<_> = results.iter().filter(|r| r.2.is_err()).collect();
-    let mb: f64 = written.iter().sum::<u64>() as f64 / 1e6;
+    let mb: f64 = report.written.iter().map(|w| w.1).sum::<u64>() as f64 / 1e6;
+    let ran = report.written.len() + report.failed.len();
     println!(
         "{name} ({} split, base seed {seed}): {} written, {} already there, {} failed; {:.1} MB, {:.2} MB per demo; {:.1} s, {:.1} demos/min",
         split.name(),
-        written.len(),
-        existing.len(),
-        failed.len(),
+        report.written.len(),
+        report.existing.len(),
+        report.failed.len(),
         mb,
-        mb / written.len().max(1) as f64,
-        wall,
-        results.len() as f64 / wall.max(1e-9) * 60.0
+        mb / report.written.len().max(1) as f64,
+        report.wall_seconds,
+        ran as f64 / report.wall_seconds.max(1e-9) * 60.0
     );
-    for (i, s, r) in &failed {
-        println!(
-            "  episode {i} (seed {s}) failed: {}",
-            r.as_ref().err().map(|e| e.lines().next().unwrap_or("")).unwrap_or("")
-        );
+    for f in &report.failed {
+        println!("  episode {} (seed {}) failed: {}", f.index, f.seed, f.reason.lines().next().unwrap_or(""));
     }
-    println!("files in {}", dir.display());
-    Ok(if written.len() + existing.len() > 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    println!("files in {}", report.dir.display());
+    Ok(if report.written.len() + report.existing.len() > 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
 fn policy_config(name: &str) -> Result<policy::KeyframeTransporterConfig> {

@@ -199,3 +199,43 @@ pub fn render_benchmarks(size: u32, frames: usize) -> Result<Vec<BenchRow>, Box<
     }
     Ok(rows)
 }
+
+/// Steps, wall seconds and successes of the scripted oracle driven through [`crate::env::Env`]
+/// on `episodes` test seeds of `task` (variation 0), as `kt eval` seeds them.
+pub struct EnvRate {
+    pub steps: usize,
+    pub seconds: f64,
+    pub successes: usize,
+}
+
+/// Times the episode loop itself: reset, then the scripted keyframes one `step` at a time,
+/// with or without rendering the four cameras into every observation.
+pub fn env_step_rate(
+    task: std::sync::Arc<dyn crate::task::Task>,
+    episodes: u64,
+    render: bool,
+    image_size: u32,
+) -> Result<EnvRate, crate::env::EnvError> {
+    use crate::env::{Env, EnvConfig};
+    let mut env = Env::new(task, EnvConfig { render, image_size, ..Default::default() });
+    if render {
+        // The renderer's start-up is not a step.
+        env.renderer()?;
+    }
+    let (mut steps, mut successes) = (0, 0);
+    let t = Instant::now();
+    for i in 0..episodes {
+        let seed = crate::demo::Split::Test.episode_seed(0, i);
+        env.reset(seed, 0)?;
+        let demo: Vec<_> = env.episode().map(|e| e.demo.iter().map(|s| s.keyframe.clone()).collect()).unwrap_or_default();
+        for k in &demo {
+            let r = env.step_keyframe(k)?;
+            steps += 1;
+            if r.terminated || r.truncated {
+                successes += (r.reward > 0.0) as usize;
+                break;
+            }
+        }
+    }
+    Ok(EnvRate { steps, seconds: t.elapsed().as_secs_f64(), successes })
+}

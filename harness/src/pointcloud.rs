@@ -42,6 +42,22 @@ impl PointCloud {
         out
     }
 
+    /// One world-frame point per pixel, row-major (RLBench's organized point cloud): pixels
+    /// that hit nothing are back-projected at their depth (`far`) too.
+    pub fn organized(img: &CameraImage) -> Vec<[f32; 3]> {
+        let k = img.intrinsics;
+        let mut out = Vec::with_capacity(img.depth.len());
+        for v in 0..img.height as usize {
+            for u in 0..img.width as usize {
+                let z = img.depth[v * img.width as usize + u] as f64;
+                let p = DVec3::new((u as f64 + 0.5 - k.cx) / k.fx * z, (v as f64 + 0.5 - k.cy) / k.fy * z, z);
+                let w = img.pose * p;
+                out.push([w.x as f32, w.y as f32, w.z as f32]);
+            }
+        }
+        out
+    }
+
     /// All views in one cloud.
     pub fn fuse(images: &[CameraImage]) -> Self {
         let mut out = PointCloud::default();

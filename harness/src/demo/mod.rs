@@ -11,10 +11,12 @@
 //! - `/keyframe/action` (JSON): each scripted keyframe as commanded and how it ended.
 //! Episode metadata (`episode`): task, seed, split, variation, success, config, git commit.
 
+pub mod batch;
 pub mod keyframes;
 pub mod reader;
 pub mod record;
 
+pub use batch::{demo_file_name, record_demos, DemoBatch, DemoBatchReport, FailedDemo};
 pub use reader::{parse_episode, read_episode, DemoError, Episode, Expected, Frame, Sample, SampleStream};
 pub use record::{play_script, record_episode, write_mcap, DemoConfig, FrameRecord, RecordedEpisode};
 

@@ -8,6 +8,7 @@ use crate::math::{DQuat, DVec3};
 use crate::observation::Observation;
 use crate::policy::Policy;
 use crate::task::TaskInstance;
+use crate::world::Workspace;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
@@ -52,14 +53,21 @@ pub struct RandomPolicy {
     workspace: (DVec3, DVec3),
 }
 
+impl RandomPolicy {
+    /// Starts the episode of `seed` in `workspace`: what [`Policy::reset`] does with the
+    /// episode, for drivers that know only the seed and the workspace box (Python).
+    pub fn start_episode(&mut self, seed: u64, workspace: Workspace) {
+        self.rng = Some(ChaCha8Rng::seed_from_u64(seed ^ 0x72616e64));
+        self.workspace = (workspace.min, workspace.max);
+    }
+}
+
 impl Policy for RandomPolicy {
     fn name(&self) -> String {
         "random".into()
     }
     fn reset(&mut self, episode: &TaskInstance) {
-        self.rng = Some(ChaCha8Rng::seed_from_u64(episode.seed ^ 0x72616e64));
-        let w = episode.world.config.workspace;
-        self.workspace = (w.min, w.max);
+        self.start_episode(episode.seed, episode.world.config.workspace);
     }
     fn needs_images(&self) -> bool {
         false

@@ -211,6 +211,22 @@ pub fn run_batch(
     out: &Path,
     progress: &mut dyn FnMut(&EpisodeRecord),
 ) -> Result<Summary, String> {
+    run_batch_until(tasks, make_policy, options, info, out, &mut |r| {
+        progress(r);
+        true
+    })
+}
+
+/// [`run_batch`] that stops when `progress` returns false (an interrupt): the episodes
+/// recorded so far stay in `episodes.jsonl` for `--resume`, and no summary is written.
+pub fn run_batch_until(
+    tasks: &[Arc<dyn Task>],
+    make_policy: &PolicyFactory,
+    options: &BatchOptions,
+    info: RunInfo,
+    out: &Path,
+    progress: &mut dyn FnMut(&EpisodeRecord) -> bool,
+) -> Result<Summary, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let episodes_path = out.join("episodes.jsonl");
     let run_path = out.join("run.json");
@@ -344,8 +360,17 @@ pub fn run_batch(
                     next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
                     continue;
                 }
-                progress(&r);
+                let go_on = progress(&r);
                 records.push(r);
+                if !go_on {
+                    write_error = Some(format!(
+                        "stopped after {} of {} episodes; the finished ones are in {} (resume the run to go on)",
+                        written,
+                        jobs.len(),
+                        episodes_path.display()
+                    ));
+                    next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
+                }
             }
         }
     });
