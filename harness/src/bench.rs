@@ -227,7 +227,8 @@ pub fn env_step_rate(
     for i in 0..episodes {
         let seed = crate::demo::Split::Test.episode_seed(0, i);
         env.reset(seed, 0)?;
-        let demo: Vec<_> = env.episode().map(|e| e.demo.iter().map(|s| s.keyframe.clone()).collect()).unwrap_or_default();
+        let demo: Vec<_> =
+            env.episode().map(|e| e.demo.iter().map(|s| s.keyframe.clone()).collect()).unwrap_or_default();
         for k in &demo {
             let r = env.step_keyframe(k)?;
             steps += 1;

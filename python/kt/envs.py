@@ -133,6 +133,11 @@ class KtEnv(gymnasium.Env):
     def description(self) -> str:
         return self._env.description
 
+    @property
+    def workspace(self) -> dict[str, np.ndarray]:
+        """The box an action's position must lie in: ``{"min": xyz, "max": xyz}``."""
+        return self._env.workspace
+
 
 def register_all() -> list[str]:
     """Registers ``kt/<TaskName>-v0`` for every task; returns the ids."""

@@ -28,22 +28,14 @@ pub fn matrix4(p: &DPose3) -> [[f64; 4]; 4] {
     let r = harness::math::DMat3::from_quat(m);
     let t = p.translation;
     let c = [r.x_axis, r.y_axis, r.z_axis];
-    [
-        [c[0].x, c[1].x, c[2].x, t.x],
-        [c[0].y, c[1].y, c[2].y, t.y],
-        [c[0].z, c[1].z, c[2].z, t.z],
-        [0.0, 0.0, 0.0, 1.0],
-    ]
+    [[c[0].x, c[1].x, c[2].x, t.x], [c[0].y, c[1].y, c[2].y, t.y], [c[0].z, c[1].z, c[2].z, t.z], [0.0, 0.0, 0.0, 1.0]]
 }
 
 pub fn vec_array<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
     Array1::from_vec(v).into_pyarray(py)
 }
 
-fn matrix_array<'py, const R: usize, const C: usize>(
-    py: Python<'py>,
-    m: [[f64; C]; R],
-) -> PyResult<Bound<'py, PyAny>> {
+fn matrix_array<'py, const R: usize, const C: usize>(py: Python<'py>, m: [[f64; C]; R]) -> PyResult<Bound<'py, PyAny>> {
     let flat: Vec<f64> = m.iter().flatten().copied().collect();
     Ok(Array2::from_shape_vec((R, C), flat).expect("R x C values").into_pyarray(py).into_any())
 }
@@ -82,7 +74,10 @@ impl CameraArrays {
         let d = PyDict::new(py);
         d.set_item("rgb", Array3::from_shape_vec((h, w, 3), self.rgb).expect("H x W x 3 bytes").into_pyarray(py))?;
         d.set_item("depth", Array2::from_shape_vec((h, w), self.depth).expect("H x W depths").into_pyarray(py))?;
-        d.set_item("point_cloud", Array3::from_shape_vec((h, w, 3), self.points).expect("H x W points").into_pyarray(py))?;
+        d.set_item(
+            "point_cloud",
+            Array3::from_shape_vec((h, w, 3), self.points).expect("H x W points").into_pyarray(py),
+        )?;
         d.set_item("intrinsics", matrix_array(py, self.intrinsics)?)?;
         d.set_item("extrinsics", matrix_array(py, self.extrinsics)?)?;
         Ok(d)

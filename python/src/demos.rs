@@ -31,11 +31,14 @@ pub fn demos(
     progress: bool,
 ) -> PyResult<Py<PyAny>> {
     let task = tasks::by_name(task).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let split =
-        Split::parse(split).ok_or_else(|| PyValueError::new_err(format!("split must be train or test, not \"{split}\"")))?;
+    let split = Split::parse(split)
+        .ok_or_else(|| PyValueError::new_err(format!("split must be train or test, not \"{split}\"")))?;
     let variations = Variations::parse(variation).map_err(PyValueError::new_err)?;
     if image_size > crate::env::MAX_IMAGE_SIZE {
-        return Err(PyValueError::new_err(format!("image_size {image_size}: expected 1 to {}", crate::env::MAX_IMAGE_SIZE)));
+        return Err(PyValueError::new_err(format!(
+            "image_size {image_size}: expected 1 to {}",
+            crate::env::MAX_IMAGE_SIZE
+        )));
     }
     let batch = DemoBatch {
         episodes,

@@ -105,7 +105,8 @@ fn python_policy_name(policy: &Bound<'_, PyAny>) -> String {
     if let Ok(n) = policy.getattr("name").and_then(|n| n.extract::<String>()) {
         return n;
     }
-    let named = if policy.hasattr("__qualname__").unwrap_or(false) { policy.clone() } else { policy.get_type().into_any() };
+    let named =
+        if policy.hasattr("__qualname__").unwrap_or(false) { policy.clone() } else { policy.get_type().into_any() };
     named.getattr("__qualname__").and_then(|n| n.extract::<String>()).unwrap_or_else(|_| "policy".into())
 }
 
@@ -196,7 +197,9 @@ pub fn evaluate(
         }
         None => {
             if !policy.hasattr("act")? && !policy.is_callable() {
-                return Err(value_error("a policy is a callable policy(observation) or an object with act(observation)".into()));
+                return Err(value_error(
+                    "a policy is a callable policy(observation) or an object with act(observation)".into(),
+                ));
             }
             if jobs.is_some_and(|j| j != 1) {
                 return Err(value_error("a Python policy runs on one worker: leave jobs unset or give 1".into()));

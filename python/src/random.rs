@@ -43,7 +43,8 @@ impl PyRandomPolicy {
 
     /// Seeds the episode's draws from `info["seed"]` and bounds them by `info["workspace"]`.
     fn reset(&mut self, info: &Bound<'_, PyDict>) -> PyResult<()> {
-        let seed: u64 = info.get_item("seed")?.ok_or_else(|| PyValueError::new_err("info has no \"seed\""))?.extract()?;
+        let seed: u64 =
+            info.get_item("seed")?.ok_or_else(|| PyValueError::new_err("info has no \"seed\""))?.extract()?;
         let workspace = Workspace { min: point(info, "min")?, max: point(info, "max")? };
         self.inner.start_episode(seed, workspace);
         self.started = true;

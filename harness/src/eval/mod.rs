@@ -9,4 +9,6 @@ pub mod stats;
 
 pub use baselines::{RandomPolicy, ReplayPolicy, ScriptedPolicy};
 pub use results::{merge, EpisodeRecord, RunInfo, Summary, TaskSummary};
-pub use runner::{available_cores, record_of, run_batch, run_batch_until, run_episode, BatchOptions, PolicyFactory, Shard, Variations};
+pub use runner::{
+    available_cores, record_of, run_batch, run_batch_until, run_episode, BatchOptions, PolicyFactory, Shard, Variations,
+};
