@@ -111,3 +111,36 @@ def test_evaluate_refuses_bad_arguments(tmp_path):
         kt.evaluate(Hover(), "close_jar", 1, 0, str(tmp_path / "f"), jobs=2)
     with pytest.raises(ValueError, match="callable"):
         kt.evaluate(42, "close_jar", 1, 0, str(tmp_path / "g"))
+
+
+class InterruptedAt:
+    """The scripted oracle, through Python, that is interrupted (Ctrl-C) in its third episode."""
+
+    def __init__(self, stop_in_episode=None):
+        self.stop_in_episode = stop_in_episode
+        self.episodes = 0
+
+    def reset(self, info):
+        self.episodes += 1
+        self.keyframes = list(info["demo"])
+
+    def act(self, obs):
+        if self.episodes == self.stop_in_episode and obs["step"] == 1:
+            raise KeyboardInterrupt
+        return self.keyframes[obs["step"]]
+
+
+def test_an_interrupt_stops_the_run_and_resume_finishes_it_as_an_unbroken_one(tmp_path):
+    whole = tmp_path / "whole"
+    kt.evaluate(InterruptedAt(), "stack_blocks", 5, 0, str(whole), render_cameras=False, progress=False)
+    out = tmp_path / "interrupted"
+    with pytest.raises(KeyboardInterrupt):
+        kt.evaluate(InterruptedAt(3), "stack_blocks", 5, 0, str(out), render_cameras=False, progress=False)
+    kept = (out / "episodes.jsonl").read_text().splitlines()
+    # The two finished episodes are kept; the interrupted one is not recorded as a failure.
+    assert len(kept) == 2 and all(json.loads(l)["success"] for l in kept)
+    assert not (out / "summary.json").exists()
+    summary = kt.evaluate(InterruptedAt(), "stack_blocks", 5, 0, str(out), resume=True, render_cameras=False,
+                          progress=False)
+    assert summary["tasks"][0]["successes"] == 5
+    assert (out / "episodes.jsonl").read_text() == (whole / "episodes.jsonl").read_text()

@@ -217,8 +217,9 @@ pub fn run_batch(
     })
 }
 
-/// [`run_batch`] that stops when `progress` returns false (an interrupt): the episodes
-/// recorded so far stay in `episodes.jsonl` for `--resume`, and no summary is written.
+/// [`run_batch`] that stops when `progress` returns false for a finished episode (an
+/// interrupt): that episode is not recorded, the ones before it stay in `episodes.jsonl` for
+/// `--resume`, and no summary is written.
 pub fn run_batch_until(
     tasks: &[Arc<dyn Task>],
     make_policy: &PolicyFactory,
@@ -355,22 +356,23 @@ pub fn run_batch_until(
                 if write_error.is_some() {
                     continue;
                 }
+                // Asked first: the episode an interrupt ended is not kept as a finished one.
+                if !progress(&r) {
+                    write_error = Some(format!(
+                        "stopped after {} of {} episodes; the finished ones are in {} (resume the run to go on)",
+                        written - 1,
+                        jobs.len(),
+                        episodes_path.display()
+                    ));
+                    next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
+                    continue;
+                }
                 if let Err(e) = append_record(&episodes_path, &r) {
                     write_error = Some(format!("{}: {e}", episodes_path.display()));
                     next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
                     continue;
                 }
-                let go_on = progress(&r);
                 records.push(r);
-                if !go_on {
-                    write_error = Some(format!(
-                        "stopped after {} of {} episodes; the finished ones are in {} (resume the run to go on)",
-                        written,
-                        jobs.len(),
-                        episodes_path.display()
-                    ));
-                    next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
-                }
             }
         }
     });
