@@ -272,6 +272,61 @@ task_tests!(
     }
 );
 
+task_tests!(
+    turn_tap,
+    "turn_tap",
+    #[test]
+    fn turning_the_handle_only_1_2_rad_fails() {
+        super::edited_demo_fails_its_check("turn_tap", "the left handle turned > 1.57 rad", &|k| {
+            // The turn's end brought back from 1.745 to 1.2 rad about the vertical axis.
+            let back = harness::math::DQuat::from_rotation_z(1.2 - 1.745);
+            k[2].pose.rotation = (back * k[2].pose.rotation).normalize();
+        });
+    }
+    #[test]
+    fn turning_the_other_handle_fails() {
+        super::edited_demo_fails_its_check("turn_tap", "the left handle turned > 1.57 rad", &|k| {
+            // The pads close across T's y, which is also the line from the left handle to the
+            // right one, 0.24 m apart.
+            let to_other = k[0].pose.rotation * harness::math::DVec3::Y * -0.24;
+            for kf in k.iter_mut() {
+                kf.pose.translation += to_other;
+            }
+        });
+    }
+);
+
+task_tests!(
+    meat_off_grill,
+    "meat_off_grill",
+    #[test]
+    fn releasing_the_chicken_over_the_grill_fails() {
+        super::edited_demo_fails_its_check("meat_off_grill", "the chicken beside the grill", &|k| {
+            // The pads close across T's x: back 0.30 m along it is over the grill.
+            let back = k[0].pose.rotation * harness::math::DVec3::Y * -0.30;
+            let n = k.len();
+            for kf in &mut k[n - 2..] {
+                kf.pose.translation += back;
+            }
+        });
+    }
+    #[test]
+    fn keeping_hold_of_the_chicken_fails() {
+        super::edited_demo_fails_its_check("meat_off_grill", "nothing grasped", &|k| {
+            k.last_mut().unwrap().gripper_open = 0.0;
+        });
+    }
+);
+
+/// The edited demo fails on seeds 0 to 4, and the named check is among the unmet ones.
+fn edited_demo_fails_its_check(task: &str, check: &str, edit: &dyn Fn(&mut Vec<Keyframe>)) {
+    for seed in 0..5 {
+        let (success, _, why) = run(task, seed, edit);
+        assert!(!success, "{task} seed {seed} succeeds with the edited demo:\n{why}");
+        assert!(why.contains(&format!("[ ] {check}")), "{task} seed {seed}: \"{check}\" held:\n{why}");
+    }
+}
+
 #[test]
 fn every_task_is_listed_with_a_description() {
     let names: Vec<&str> = tasks::all().iter().map(|t| t.name()).collect();
@@ -283,6 +338,8 @@ fn every_task_is_listed_with_a_description() {
         "place_wine_at_rack_location",
         "reach_and_drag",
         "close_jar",
+        "turn_tap",
+        "meat_off_grill",
     ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }

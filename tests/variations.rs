@@ -73,6 +73,16 @@ fn every_variation_of_push_buttons() {
 }
 
 #[test]
+fn every_variation_of_turn_tap() {
+    every_variation_succeeds("turn_tap", 2, 2);
+}
+
+#[test]
+fn every_variation_of_meat_off_grill() {
+    every_variation_succeeds("meat_off_grill", 2, 2);
+}
+
+#[test]
 fn an_unknown_variation_is_refused() {
     let t = tasks::by_name("open_drawer").unwrap();
     let e = harness::task::instantiate(t.as_ref(), 0, 3).err().unwrap().to_string();

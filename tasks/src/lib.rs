@@ -6,12 +6,14 @@ mod frames;
 mod sampling;
 
 pub mod close_jar;
+pub mod meat_off_grill;
 pub mod open_drawer;
 pub mod place_wine_at_rack_location;
 pub mod push_buttons;
 pub mod reach_and_drag;
 pub mod slide_block_to_color_target;
 pub mod stack_blocks;
+pub mod turn_tap;
 
 use harness::task::{Task, TaskError};
 use std::sync::Arc;
@@ -26,6 +28,8 @@ pub fn all() -> Vec<Arc<dyn Task>> {
         Arc::new(stack_blocks::StackBlocks),
         Arc::new(place_wine_at_rack_location::PlaceWineAtRackLocation),
         Arc::new(push_buttons::PushButtons),
+        Arc::new(turn_tap::TurnTap),
+        Arc::new(meat_off_grill::MeatOffGrill),
     ]
 }
 
