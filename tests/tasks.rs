@@ -272,7 +272,7 @@ task_tests!(
     }
 );
 
-task_tests!(
+task_tests! {
     turn_tap,
     "turn_tap",
     #[test]
@@ -294,18 +294,42 @@ task_tests!(
             }
         });
     }
-);
+}
 
-task_tests!(
-    meat_off_grill,
-    "meat_off_grill",
+// meat_off_grill's last keyframe backs the arm away while the released piece falls: the chicken
+// lands before it (the demo's success comes at the release), the steak during it. So it is the
+// release that must not be left out, not the last keyframe.
+mod meat_off_grill {
+    #[test]
+    fn placement_covers_the_workspace() {
+        super::placement_covers_the_workspace("meat_off_grill");
+    }
+    #[test]
+    fn initial_states_are_not_successes() {
+        super::initial_states_are_not_successes("meat_off_grill");
+    }
+    #[test]
+    fn scripted_demo_succeeds_on_19_of_20_seeds() {
+        super::demos_succeed("meat_off_grill");
+    }
+    #[test]
+    fn the_same_seed_gives_the_same_episode() {
+        super::same_seed_same_episode("meat_off_grill");
+    }
+    #[test]
+    fn dropping_the_release_and_what_follows_fails() {
+        super::edited_demo_fails_its_check("meat_off_grill", "nothing grasped", &|k| {
+            let n = k.len();
+            k.truncate(n - 2);
+        });
+    }
     #[test]
     fn releasing_the_chicken_over_the_grill_fails() {
         super::edited_demo_fails_its_check("meat_off_grill", "the chicken beside the grill", &|k| {
             // The pads close across T's x: back 0.30 m along it is over the grill.
             let back = k[0].pose.rotation * harness::math::DVec3::Y * -0.30;
             let n = k.len();
-            for kf in &mut k[n - 2..] {
+            for kf in &mut k[n - 3..] {
                 kf.pose.translation += back;
             }
         });
@@ -313,10 +337,13 @@ task_tests!(
     #[test]
     fn keeping_hold_of_the_chicken_fails() {
         super::edited_demo_fails_its_check("meat_off_grill", "nothing grasped", &|k| {
-            k.last_mut().unwrap().gripper_open = 0.0;
+            let n = k.len();
+            for kf in &mut k[n - 2..] {
+                kf.gripper_open = 0.0;
+            }
         });
     }
-);
+}
 
 /// The edited demo fails on seeds 0 to 4, and the named check is among the unmet ones.
 fn edited_demo_fails_its_check(task: &str, check: &str, edit: &dyn Fn(&mut Vec<Keyframe>)) {

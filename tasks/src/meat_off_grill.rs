@@ -95,7 +95,10 @@ impl Task for MeatOffGrill {
             }));
         }
         let meat = &MEAT[variation];
-        let beside = Region::world_box(*t * DPose3::from_translation(DVec3::from_array(PLACE_CENTRE)), DVec3::from_array(PLACE_HALF));
+        let beside = Region::world_box(
+            *t * DPose3::from_translation(DVec3::from_array(PLACE_CENTRE)),
+            DVec3::from_array(PLACE_HALF),
+        );
         // Top-down, closing across the piece; the pads' lower ends 3 mm above the grate.
         let rot = top_down(0.0);
         let grasp_z = GRATE_TOP + 0.023;
@@ -113,8 +116,14 @@ impl Task for MeatOffGrill {
                 Check::new("nothing grasped", Condition::NothingGrasped),
             ],
             demo: vec![
-                DemoStep::new(&format!("above the {name}"), Keyframe::planned(grip(t, [mx, my, above], rot), 1.0, false)),
-                DemoStep::new(&format!("grasp the {name}"), Keyframe::linear(grip(t, [mx, my, grasp_z], rot), 0.0, true)),
+                DemoStep::new(
+                    &format!("above the {name}"),
+                    Keyframe::planned(grip(t, [mx, my, above], rot), 1.0, false),
+                ),
+                DemoStep::new(
+                    &format!("grasp the {name}"),
+                    Keyframe::linear(grip(t, [mx, my, grasp_z], rot), 0.0, true),
+                ),
                 DemoStep::new("lift", Keyframe::linear(grip(t, [mx, my, above], rot), 0.0, true)),
                 DemoStep::new(
                     "beside the grill",
