@@ -11,6 +11,15 @@ pub struct PointCloud {
     pub colors: Vec<[u8; 3]>,
 }
 
+/// The world point at depth `z` along the ray through the centre of pixel (u, v).
+fn back_project(img: &CameraImage, u: usize, v: usize, z: f32) -> [f32; 3] {
+    let k = img.intrinsics;
+    let z = z as f64;
+    let p = DVec3::new((u as f64 + 0.5 - k.cx) / k.fx * z, (v as f64 + 0.5 - k.cy) / k.fy * z, z);
+    let w = img.pose * p;
+    [w.x as f32, w.y as f32, w.z as f32]
+}
+
 impl PointCloud {
     pub fn len(&self) -> usize {
         self.points.len()
@@ -23,7 +32,6 @@ impl PointCloud {
     /// Back-projects every pixel that hit something (depth below `far`).
     pub fn from_image(img: &CameraImage) -> Self {
         let mut out = PointCloud::default();
-        let k = img.intrinsics;
         let far = img.far as f32 * (1.0 - 1e-6);
         for v in 0..img.height as usize {
             for u in 0..img.width as usize {
@@ -32,10 +40,7 @@ impl PointCloud {
                 if !(z > 0.0 && z < far) {
                     continue;
                 }
-                let z = z as f64;
-                let p = DVec3::new((u as f64 + 0.5 - k.cx) / k.fx * z, (v as f64 + 0.5 - k.cy) / k.fy * z, z);
-                let w = img.pose * p;
-                out.points.push([w.x as f32, w.y as f32, w.z as f32]);
+                out.points.push(back_project(img, u, v, z));
                 out.colors.push([img.rgb[3 * i], img.rgb[3 * i + 1], img.rgb[3 * i + 2]]);
             }
         }
@@ -45,17 +50,8 @@ impl PointCloud {
     /// One world-frame point per pixel, row-major (RLBench's organized point cloud): pixels
     /// that hit nothing are back-projected at their depth (`far`) too.
     pub fn organized(img: &CameraImage) -> Vec<[f32; 3]> {
-        let k = img.intrinsics;
-        let mut out = Vec::with_capacity(img.depth.len());
-        for v in 0..img.height as usize {
-            for u in 0..img.width as usize {
-                let z = img.depth[v * img.width as usize + u] as f64;
-                let p = DVec3::new((u as f64 + 0.5 - k.cx) / k.fx * z, (v as f64 + 0.5 - k.cy) / k.fy * z, z);
-                let w = img.pose * p;
-                out.push([w.x as f32, w.y as f32, w.z as f32]);
-            }
-        }
-        out
+        let w = img.width as usize;
+        img.depth.iter().enumerate().map(|(i, &z)| back_project(img, i % w, i / w, z)).collect()
     }
 
     /// All views in one cloud.

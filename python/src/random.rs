@@ -5,8 +5,6 @@
 use crate::convert::vec_array;
 use harness::eval::RandomPolicy;
 use harness::math::DVec3;
-use harness::observation::Observation;
-use harness::policy::Policy;
 use harness::world::Workspace;
 use numpy::PyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -17,7 +15,6 @@ use pyo3::types::PyDict;
 #[derive(Default)]
 pub struct PyRandomPolicy {
     inner: RandomPolicy,
-    started: bool,
 }
 
 fn point(info: &Bound<'_, PyDict>, key: &str) -> PyResult<DVec3> {
@@ -47,28 +44,16 @@ impl PyRandomPolicy {
             info.get_item("seed")?.ok_or_else(|| PyValueError::new_err("info has no \"seed\""))?.extract()?;
         let workspace = Workspace { min: point(info, "min")?, max: point(info, "max")? };
         self.inner.start_episode(seed, workspace);
-        self.started = true;
         Ok(())
     }
 
     /// The next action: RLBench's 9 numbers.
     fn act<'py>(&mut self, py: Python<'py>, _observation: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        if !self.started {
-            return Err(PyRuntimeError::new_err("RandomPolicy.act before reset(info)"));
-        }
-        let obs = Observation {
-            step: 0,
-            time: 0.0,
-            images: Vec::new(),
-            tcp: Default::default(),
-            gripper_open: true,
-            gripper_open_fraction: 1.0,
-            joint_positions: Vec::new(),
-            joint_velocities: Vec::new(),
-        };
-        let k = self.inner.act(&obs).map_err(PyRuntimeError::new_err)?;
-        let q = k.pose.rotation;
-        let t = k.pose.translation;
+        // The numbers of the keyframe the CLI executes (its quaternion normalized as the
+        // keyframe's pose holds it), so that parsing them back gives the same keyframe bit for
+        // bit.
+        let k = self.inner.next_action().map_err(PyRuntimeError::new_err)?.keyframe();
+        let (t, q) = (k.pose.translation, k.pose.rotation);
         Ok(vec_array(py, vec![t.x, t.y, t.z, q.x, q.y, q.z, q.w, k.gripper_open, k.ignore_collisions as u8 as f64]))
     }
 }

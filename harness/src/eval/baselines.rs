@@ -60,19 +60,9 @@ impl RandomPolicy {
         self.rng = Some(ChaCha8Rng::seed_from_u64(seed ^ 0x72616e64));
         self.workspace = (workspace.min, workspace.max);
     }
-}
 
-impl Policy for RandomPolicy {
-    fn name(&self) -> String {
-        "random".into()
-    }
-    fn reset(&mut self, episode: &TaskInstance) {
-        self.start_episode(episode.seed, episode.world.config.workspace);
-    }
-    fn needs_images(&self) -> bool {
-        false
-    }
-    fn act(&mut self, _: &Observation) -> Result<Keyframe, String> {
+    /// The episode's next draw (the observation plays no part in it).
+    pub fn next_action(&mut self) -> Result<Action, String> {
         let rng = self.rng.as_mut().ok_or("reset was not called")?;
         let (lo, hi) = self.workspace;
         let p = DVec3::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y), rng.random_range(lo.z..hi.z));
@@ -92,8 +82,22 @@ impl Policy for RandomPolicy {
             quaternion_xyzw: [q.x, q.y, q.z, q.w],
             gripper_open: if rng.random_bool(0.5) { 1.0 } else { 0.0 },
             ignore_collisions: rng.random_bool(0.5),
-        }
-        .keyframe())
+        })
+    }
+}
+
+impl Policy for RandomPolicy {
+    fn name(&self) -> String {
+        "random".into()
+    }
+    fn reset(&mut self, episode: &TaskInstance) {
+        self.start_episode(episode.seed, episode.world.config.workspace);
+    }
+    fn needs_images(&self) -> bool {
+        false
+    }
+    fn act(&mut self, _: &Observation) -> Result<Keyframe, String> {
+        self.next_action().map(|a| a.keyframe())
     }
 }
 

@@ -255,12 +255,12 @@ impl Renderer {
         })
     }
 
-    /// The adapter in use, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
     /// The image size (width, height) each camera renders at.
     pub fn size(&self) -> (u32, u32) {
         (self.width, self.height)
     }
 
+    /// The adapter in use, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
     pub fn adapter_name(&self) -> String {
         format!("{} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
     }
