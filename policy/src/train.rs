@@ -96,13 +96,34 @@ fn tensor4(data: &[f32], c: usize, n: usize, device: &Device) -> Tensor<4> {
     Tensor::from_data(TensorData::new(data.to_vec(), [c, n, n, n]), device)
 }
 
+/// A model whose weights are drawn from `seed`.
+///
+/// The backend's generator is one per process, so seeding it and drawing from it happen under
+/// one lock: two threads building models at once (parallel tests, a worker pool) would
+/// otherwise interleave their draws and get weights that depend on timing. burn draws a
+/// parameter's initial value lazily, on its first use, so every parameter is touched before
+/// the lock is released.
+fn seeded_model(config: &KeyframeTransporterConfig, device: &Device, seed: u64) -> KeyframeTransporter {
+    struct Materialize;
+    impl ModuleVisitor for Materialize {
+        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+            let _ = p.val();
+        }
+    }
+    static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = INIT.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    device.seed(seed);
+    let model = KeyframeTransporter::new(config, device);
+    model.visit(&mut Materialize);
+    model
+}
+
 impl Transporter {
     /// A fresh model on [`compute_device`] with autodiff, weights drawn from `seed`.
     pub fn new(config: KeyframeTransporterConfig, seed: u64) -> Result<Self, String> {
         config.validate()?;
         let device = compute_device().autodiff();
-        device.seed(seed);
-        let model = KeyframeTransporter::new(&config, &device);
+        let model = seeded_model(&config, &device, seed);
         let geometry = Geometry::new(&config);
         Ok(Self { optimizer: AdamConfig::new().init(), config, geometry, model, step: 0, seed, task: None, device })
     }
@@ -339,7 +360,7 @@ impl Transporter {
         let config = KeyframeTransporterConfig::from_json_file(&dir.join("config.json")).map_err(|e| bad(e))?;
         let mut t = Transporter::new(config.clone(), 0).map_err(|e| bad(format!("config.json: {e}")))?;
         if let Some(want) = expected {
-            let wanted = param_shapes(&KeyframeTransporter::new(want, &t.device));
+            let wanted = param_shapes(&seeded_model(want, &t.device, 0));
             let found = param_shapes(&t.model);
             if let Some(((pa, sa), (_, sb))) = wanted.iter().zip(&found).find(|(a, b)| a != b) {
                 return Err(bad(format!("the checkpoint is for another model: parameter {pa} has shape {sb:?} in the checkpoint but {sa:?} in the requested config")));
