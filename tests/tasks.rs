@@ -345,6 +345,31 @@ mod meat_off_grill {
     }
 }
 
+task_tests! {
+    put_item_in_drawer,
+    "put_item_in_drawer",
+    #[test]
+    fn leaving_the_drawer_shut_fails() {
+        super::edited_demo_fails_its_check("put_item_in_drawer", "the block in the bottom drawer", &|k| {
+            // Without the grip, the pull and the back-off, the block is dropped in front of
+            // the shut drawer.
+            k.drain(1..4);
+        });
+    }
+    #[test]
+    fn releasing_the_block_beside_the_drawer_fails() {
+        super::edited_demo_fails_its_check("put_item_in_drawer", "the block in the bottom drawer", &|k| {
+            // The block's pads close across T's y: 0.3 m along T's x is past the drawer's side.
+            let aside = k[5].pose.rotation * harness::math::DVec3::X;
+            let aside = harness::math::DVec3::new(aside.x, aside.y, 0.0).normalize() * 0.30;
+            let n = k.len();
+            for kf in &mut k[n - 2..] {
+                kf.pose.translation += aside;
+            }
+        });
+    }
+}
+
 /// The edited demo fails on seeds 0 to 4, and the named check is among the unmet ones.
 fn edited_demo_fails_its_check(task: &str, check: &str, edit: &dyn Fn(&mut Vec<Keyframe>)) {
     for seed in 0..5 {
@@ -367,6 +392,7 @@ fn every_task_is_listed_with_a_description() {
         "close_jar",
         "turn_tap",
         "meat_off_grill",
+        "put_item_in_drawer",
     ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }

@@ -83,6 +83,11 @@ fn every_variation_of_meat_off_grill() {
 }
 
 #[test]
+fn every_variation_of_put_item_in_drawer() {
+    every_variation_succeeds("put_item_in_drawer", 3, 3);
+}
+
+#[test]
 fn an_unknown_variation_is_refused() {
     let t = tasks::by_name("open_drawer").unwrap();
     let e = harness::task::instantiate(t.as_ref(), 0, 3).err().unwrap().to_string();

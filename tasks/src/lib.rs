@@ -10,6 +10,7 @@ pub mod meat_off_grill;
 pub mod open_drawer;
 pub mod place_wine_at_rack_location;
 pub mod push_buttons;
+pub mod put_item_in_drawer;
 pub mod reach_and_drag;
 pub mod slide_block_to_color_target;
 pub mod stack_blocks;
@@ -30,6 +31,7 @@ pub fn all() -> Vec<Arc<dyn Task>> {
         Arc::new(push_buttons::PushButtons),
         Arc::new(turn_tap::TurnTap),
         Arc::new(meat_off_grill::MeatOffGrill),
+        Arc::new(put_item_in_drawer::PutItemInDrawer),
     ]
 }
 

@@ -29,13 +29,32 @@ pub struct OpenDrawer;
 /// approached square on from a chest standing close to the robot (about 1 scene in 7); an
 /// approach turned 30 deg puts the elbow elsewhere, and the shorter pull (still 5 cm past the
 /// 0.15 m threshold) stays clear of the wrist singularity that turn brings nearer.
-const DRAWERS: [(&str, &str, f64, f64, f64); 3] = [
+pub(crate) const DRAWERS: [(&str, &str, f64, f64, f64); 3] = [
     ("bottom", "drawer_bottom_joint", 0.159, 0.0, 0.237),
     ("middle", "drawer_middle_joint", 0.279, -30.0, 0.20),
     ("top", "drawer_top_joint", 0.399, 0.0, 0.237),
 ];
 /// How far the handles stand out in front of the chest's centre (prop file).
 const HANDLE_Y: f64 = 0.215;
+
+/// The scripted pull of `variation`'s drawer from a chest with its frame at `t` (shared with
+/// put_item_in_drawer): in front of the handle, on it, pulled out. The approach is turned
+/// `turn` degrees about z from T's -y, and the tool centre stops `short_of_bar` in front of
+/// the bar's axis (along T's y: the drawer's line of motion).
+pub(crate) fn pull_steps(t: &DPose3, variation: usize, turn: f64, short_of_bar: f64) -> Vec<DemoStep> {
+    let (_, _, handle_z, _, pull) = DRAWERS[variation];
+    let turn = turn.to_radians();
+    let approach = DVec3::new(-turn.sin(), -turn.cos(), 0.0);
+    // Pads above and below the horizontal bar.
+    let rot = gripper_rotation(approach, DVec3::Z);
+    let on_bar = DVec3::new(0.0, HANDLE_Y + short_of_bar, handle_z);
+    let at = |p: DVec3| grip(t, p.to_array(), rot);
+    vec![
+        DemoStep::new("in front of the handle", Keyframe::planned(at(on_bar + DVec3::Y * 0.087), 1.0, false)),
+        DemoStep::new("on the handle", Keyframe::linear(at(on_bar), 0.0, true)),
+        DemoStep::new("pull out", Keyframe::linear(at(on_bar + DVec3::Y * pull), 0.0, true)),
+    ]
+}
 
 impl Task for OpenDrawer {
     fn name(&self) -> &'static str {
@@ -65,16 +84,10 @@ impl Task for OpenDrawer {
         variation: usize,
         _rng: &mut ChaCha8Rng,
     ) -> Result<Scene, TaskError> {
-        let (option, joint_name, handle_z, turn, pull) = DRAWERS[variation];
+        let (option, joint_name, ..) = DRAWERS[variation];
         let chest = PropModel::builtin("chest_of_drawers.urdf")?;
         let prop = world.add_prop("chest", &chest, *t, true, &[], &[]);
         let joint = prop.joint(joint_name).expect("the chest has three drawers").clone();
-        // Approach along -y of T (turned by `turn` about z), pads above and below the
-        // horizontal bar.
-        let turn = turn.to_radians();
-        let rot = gripper_rotation(DVec3::new(-turn.sin(), -turn.cos(), 0.0), DVec3::Z);
-        let at = |y: f64| grip(t, [0.0, y, handle_z], rot);
-        let grasp_y = HANDLE_Y + 0.005;
         Ok(Scene {
             descriptions: vec![
                 format!("open the {option} drawer"),
@@ -85,11 +98,7 @@ impl Task for OpenDrawer {
                 format!("the {option} drawer pulled out > 0.15 m"),
                 Condition::joint_moved(world, &joint, 0.15),
             )],
-            demo: vec![
-                DemoStep::new("in front of the handle", Keyframe::planned(at(grasp_y + 0.087), 1.0, false)),
-                DemoStep::new("on the handle", Keyframe::linear(at(grasp_y), 0.0, true)),
-                DemoStep::new("pull out", Keyframe::linear(at(grasp_y + pull), 0.0, true)),
-            ],
+            demo: pull_steps(t, variation, DRAWERS[variation].3, 0.005),
         })
     }
 }
