@@ -370,6 +370,48 @@ task_tests! {
     }
 }
 
+task_tests! {
+    put_money_in_safe,
+    "put_money_in_safe",
+    #[test]
+    fn sliding_the_money_onto_the_middle_shelf_fails() {
+        super::edited_demo_fails_its_check("put_money_in_safe", "the money on the bottom shelf", &|k| {
+            // The middle shelf's floor is 0.145 m above the bottom one's.
+            let n = k.len();
+            for kf in &mut k[n - 2..] {
+                kf.pose.translation.z += 0.145;
+            }
+        });
+    }
+    #[test]
+    fn the_money_lies_on_the_roof_turned_0_to_90_degrees() {
+        let t = tasks::by_name("put_money_in_safe").unwrap();
+        let mut yaws = Vec::new();
+        for seed in 0..60 {
+            let inst = harness::task::instantiate(t.as_ref(), seed, 0).unwrap();
+            let w = &inst.world;
+            let safe = w.objects().iter().position(|o| o.name.starts_with("safe")).unwrap();
+            let money = w.object_id("money").unwrap();
+            let rel = w.object_pose(safe).inverse() * w.object_pose(money);
+            let p = rel.translation;
+            // The spawn plane, 0.283 x 0.223 m on the roof (0.494 m up); the stack 32 mm thick.
+            assert!(p.x.abs() <= 0.1415 && p.y.abs() <= 0.1115, "seed {seed}: money at {p:?}");
+            assert!((p.z - 0.510).abs() < 0.002, "seed {seed}: money at height {}", p.z);
+            let x = rel.rotation * harness::math::DVec3::X;
+            yaws.push(x.y.atan2(x.x));
+        }
+        let (lo, hi) = yaws.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &y| (l.min(y), h.max(y)));
+        assert!(lo >= -1e-3 && hi <= std::f64::consts::FRAC_PI_2 + 1e-3, "yaws from {lo} to {hi}");
+        assert!(lo < 0.15 && hi > 1.42, "yaws cover only {lo} to {hi}");
+    }
+    #[test]
+    fn keeping_hold_of_the_money_fails() {
+        super::edited_demo_fails_its_check("put_money_in_safe", "nothing grasped", &|k| {
+            k.last_mut().unwrap().gripper_open = 0.0;
+        });
+    }
+}
+
 /// The edited demo fails on seeds 0 to 4, and the named check is among the unmet ones.
 fn edited_demo_fails_its_check(task: &str, check: &str, edit: &dyn Fn(&mut Vec<Keyframe>)) {
     for seed in 0..5 {
@@ -393,6 +435,7 @@ fn every_task_is_listed_with_a_description() {
         "turn_tap",
         "meat_off_grill",
         "put_item_in_drawer",
+        "put_money_in_safe",
     ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }

@@ -88,6 +88,11 @@ fn every_variation_of_put_item_in_drawer() {
 }
 
 #[test]
+fn every_variation_of_put_money_in_safe() {
+    every_variation_succeeds("put_money_in_safe", 3, 3);
+}
+
+#[test]
 fn an_unknown_variation_is_refused() {
     let t = tasks::by_name("open_drawer").unwrap();
     let e = harness::task::instantiate(t.as_ref(), 0, 3).err().unwrap().to_string();

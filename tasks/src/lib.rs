@@ -11,6 +11,7 @@ pub mod open_drawer;
 pub mod place_wine_at_rack_location;
 pub mod push_buttons;
 pub mod put_item_in_drawer;
+pub mod put_money_in_safe;
 pub mod reach_and_drag;
 pub mod slide_block_to_color_target;
 pub mod stack_blocks;
@@ -32,6 +33,7 @@ pub fn all() -> Vec<Arc<dyn Task>> {
         Arc::new(turn_tap::TurnTap),
         Arc::new(meat_off_grill::MeatOffGrill),
         Arc::new(put_item_in_drawer::PutItemInDrawer),
+        Arc::new(put_money_in_safe::PutMoneyInSafe),
     ]
 }
 
