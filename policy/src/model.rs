@@ -78,11 +78,25 @@ pub struct Label {
     pub ignore_collisions: bool,
 }
 
+/// How a level's candidates are laid out in its logits.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Layout {
+    /// Level 0: every rotation of the grid times every cell of a `res`^3 grid, index
+    /// `rotation * res^3 + cell`.
+    Dense { res: usize, rotations: usize },
+    /// Finer levels: the listed rotations times a [`WINDOW`]^3 window of cells starting at
+    /// `start` (which may reach past the grid), index `position * WINDOW^3 + window cell`.
+    Window { start: [i64; 3], rotations: Vec<u32> },
+}
+
 /// One level's scores over its candidates, and where each candidate points.
 pub struct LevelScores {
     /// Log-probabilities over the candidates, shape [n].
     pub log_probs: Tensor<1>,
+    /// Where each candidate points; a window cell past the grid points at the border cell and
+    /// has a log-probability of about -1e9.
     pub candidates: Vec<Choice>,
+    pub layout: Layout,
 }
 
 impl LevelScores {
@@ -90,8 +104,32 @@ impl LevelScores {
         let i = self.log_probs.clone().argmax(0).into_scalar::<i64>() as usize;
         self.candidates[i]
     }
+
+    /// The logit index of `c`, computed from the layout: a search of `candidates` would find
+    /// a masked duplicate first when `c` lies in a border cell.
     pub fn index_of(&self, c: &Choice) -> Option<usize> {
-        self.candidates.iter().position(|x| x == c)
+        match &self.layout {
+            Layout::Dense { res, rotations } => {
+                if c.rotation >= *rotations || c.cell.iter().any(|&x| x >= *res) {
+                    return None;
+                }
+                let [x, y, z] = c.cell;
+                Some(((c.rotation * res + x) * res + y) * res + z)
+            }
+            Layout::Window { start, rotations } => {
+                let position = rotations.iter().position(|&r| r as usize == c.rotation)?;
+                let mut offset = [0usize; 3];
+                for a in 0..3 {
+                    let d = c.cell[a] as i64 - start[a];
+                    if !(0..WINDOW as i64).contains(&d) {
+                        return None;
+                    }
+                    offset[a] = d as usize;
+                }
+                let [x, y, z] = offset;
+                Some(((position * WINDOW + x) * WINDOW + y) * WINDOW + z)
+            }
+        }
     }
 }
 
@@ -256,7 +294,11 @@ impl KeyframeTransporter {
                             }
                         }
                     }
-                    LevelScores { log_probs: log_softmax(logits, 0), candidates }
+                    LevelScores {
+                        log_probs: log_softmax(logits, 0),
+                        candidates,
+                        layout: Layout::Dense { res: t, rotations: j },
+                    }
                 }
                 Some(p) => {
                     let rotations: Vec<u32> = geo.children[l - 1][p.rotation].clone();
@@ -283,7 +325,11 @@ impl KeyframeTransporter {
                     }
                     let n = outside.len();
                     let logits = logits + float_tensor(outside, [n], &device);
-                    LevelScores { log_probs: log_softmax(logits, 0), candidates }
+                    LevelScores {
+                        log_probs: log_softmax(logits, 0),
+                        candidates,
+                        layout: Layout::Window { start, rotations },
+                    }
                 }
             };
             parent = Some(match teacher {

@@ -246,3 +246,63 @@ fn labels_of_any_pose_are_among_their_parents_candidates() {
         assert_eq!(child.cell.map(|c| c / 2), label.levels[0].cell);
     }
 }
+
+/// Labels in the grid's first and last cells, at every level, with the first and last
+/// rotations: the finer level's window reaches past the grid there, and its masked candidates
+/// point at the same border cells as the label.
+fn border_labels(t: &Transporter) -> Vec<policy::model::Label> {
+    use policy::model::{Choice, Label};
+    let (t0, t1) = (t.config.translation_res(0), t.config.translation_res(1));
+    let last_rotation = t.geometry.grids[0].len() - 1;
+    let mut labels = Vec::new();
+    for (c0, c1) in [([0, 0, 0], [0, 0, 0]), ([t0 - 1; 3], [t1 - 1; 3]), ([0, t0 - 1, 0], [1, t1 - 2, 0])] {
+        for r0 in [0, last_rotation] {
+            let r1 = *t.geometry.children[0][r0].last().unwrap() as usize;
+            labels.push(Label {
+                levels: vec![Choice { cell: c0, rotation: r0 }, Choice { cell: c1, rotation: r1 }],
+                open: true,
+                ignore_collisions: false,
+            });
+        }
+    }
+    labels
+}
+
+#[test]
+fn labels_in_border_cells_have_a_finite_loss() {
+    let mut t = Transporter::new(tiny(), 3).unwrap();
+    let base = synthetic_sample(&t, 21);
+    for label in border_labels(&t) {
+        let sample = TrainSample { label: label.clone(), ..base.clone() };
+        let stats = t.train_step(&[sample]);
+        // An untrained model's loss is about ln(36,864) + ln(2,592) + 2 ln 2 + the mask term,
+        // near 20; a masked candidate taken for the label costs about 1e9.
+        assert!(stats.loss.is_finite() && stats.loss < 100.0, "{label:?}: loss {}", stats.loss);
+    }
+}
+
+#[test]
+fn every_unmasked_candidate_is_found_at_its_own_index() {
+    let t = Transporter::new(tiny(), 3).unwrap();
+    let base = synthetic_sample(&t, 22);
+    let device = compute_device();
+    let c = t.config.in_channels;
+    for label in border_labels(&t) {
+        let scene = t4(&base.scene, c, t.config.scene_res, &device);
+        let crop = t4(&base.crop, c, t.config.crop_res, &device);
+        let out = t.model.valid().forward(&t.geometry, scene, crop, Some(&label));
+        for (l, scores) in out.levels.iter().enumerate() {
+            let log_probs: Vec<f32> = scores.log_probs.clone().into_data().convert::<f32>().to_vec().unwrap();
+            let mut unmasked = 0;
+            for (i, cand) in scores.candidates.iter().enumerate() {
+                if log_probs[i] > -1e8 {
+                    unmasked += 1;
+                    assert_eq!(scores.index_of(cand), Some(i), "level {l}: candidate {i} {cand:?}");
+                }
+            }
+            assert!(unmasked > 0);
+            let target = scores.index_of(&label.levels[l]).expect("the label is a candidate");
+            assert!(log_probs[target] > -1e8, "level {l}: the label {:?} maps to a masked candidate", label.levels[l]);
+        }
+    }
+}
