@@ -21,8 +21,9 @@ pub fn crop_at(config: &KeyframeTransporterConfig, grid: &VoxelGrid, tool: &DPos
 }
 
 /// Mask labels over the crop: 1 where the crop is occupied at both t and t+1 (it moved with
-/// the gripper), 0 where the world point under a crop cell is occupied at both times and the
-/// crop is not (static scene), -1 elsewhere (unknown).
+/// the gripper), 0 where the world point under a crop cell is occupied at both times (static
+/// scene), -1 where both hold (a flat table under a gripper moving along it is occupied in
+/// either frame: ambiguous) or neither does (unknown).
 pub fn mask_labels(
     config: &KeyframeTransporterConfig,
     now: (&VoxelGrid, &DPose3),
@@ -37,12 +38,12 @@ pub fn mask_labels(
     let occ = |v: &[f32], i: usize| v[CH_OCCUPANCY * n + i] > 0.5;
     (0..n)
         .map(|i| {
-            if occ(&crop_now, i) && occ(&crop_next, i) {
-                1
-            } else if occ(&crop_now, i) && occ(&world_next, i) {
-                0
-            } else {
-                -1
+            let moved = occ(&crop_now, i) && occ(&crop_next, i);
+            let stayed = occ(&crop_now, i) && occ(&world_next, i);
+            match (moved, stayed) {
+                (true, false) => 1,
+                (false, true) => 0,
+                _ => -1,
             }
         })
         .collect()

@@ -148,3 +148,36 @@ fn mask_labels_mark_what_moves_with_the_gripper_and_what_stays() {
     assert_eq!(at(0, 4, 4), -1);
     assert!(labels.iter().filter(|&&v| v == -1).count() > labels.len() / 2);
 }
+
+#[test]
+fn a_flat_static_surface_under_a_gripper_moving_over_it_is_unknown() {
+    let config = tiny();
+    let res = config.scene_res;
+    let n = res * res * res;
+    let cell = config.cell(1);
+    let mut now = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);
+    let mut next = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);
+    for grid in [&mut now, &mut next] {
+        // A table top filling cell layer z = 6 of the whole world, at both times.
+        for x in 0..res {
+            for y in 0..res {
+                grid.data[CH_OCCUPANCY * n + (x * res + y) * res + 6] = 1.0;
+            }
+        }
+    }
+    // A held block at the tool centre, carried 2 cells along y.
+    now.data[CH_OCCUPANCY * n + (7 * res + 7) * res + 7] = 1.0;
+    next.data[CH_OCCUPANCY * n + (7 * res + 9) * res + 7] = 1.0;
+    let tool_now = DPose3::from_parts(DVec3::splat(7.5 * cell), DQuat::IDENTITY);
+    let tool_next = DPose3::from_parts(DVec3::new(7.5 * cell, 9.5 * cell, 7.5 * cell), DQuat::IDENTITY);
+    let labels = mask_labels(&config, (&now, &tool_now), (&next, &tool_next));
+    let q = config.crop_res;
+    // Crop z index 1 is the table's layer: in the gripper's frame at both times and in the
+    // world's at both times, so it may be either (the paper's ambiguous case).
+    for x in 0..q {
+        for y in 0..q {
+            assert_eq!(labels[(x * q + y) * q + 1], -1, "table cell ({x}, {y}) of the crop");
+        }
+    }
+    assert_eq!(labels[(2 * q + 2) * q + 2], 1, "the held block");
+}
