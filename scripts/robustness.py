@@ -442,7 +442,7 @@ def mcap_cases(work, demo):
 # ---------------------------------------------------------------- config cases
 
 CPU_SMALL = dict(levels=2, scene_res=24, crop_res=9, rotation_recursion=0, features=16, unet_channels=[16, 32],
-                 workspace=1.0, in_channels=7, head_hidden=64, mask_weight=1.0, use_mask=True, augment=True,
+                 workspace=1.0, in_channels=7, head_hidden=64, mask_weight=1.0, align_top_down=True, use_mask=True, augment=True,
                  learning_rate=1e-3, batch_size=4)
 
 

@@ -29,6 +29,11 @@ pub struct KeyframeTransporterConfig {
     /// Weight of the in-hand mask loss.
     #[config(default = 1.0)]
     pub mask_weight: f64,
+    /// Turn every level's rotation grid so that a finest-level rotation is exactly top-down
+    /// (so3_grid::So3Grid::top_down_alignment). Checkpoints from before this key existed were
+    /// trained unaligned and are refused.
+    #[config(default = true)]
+    pub align_top_down: bool,
     /// Ablation switches.
     #[config(default = true)]
     pub use_mask: bool,
@@ -250,7 +255,7 @@ impl Kind {
 }
 
 /// Every key of the config file, and the type of its value.
-const KEYS: [(&str, Kind); 14] = [
+const KEYS: [(&str, Kind); 15] = [
     ("levels", Kind::Count),
     ("scene_res", Kind::Count),
     ("workspace", Kind::Number),
@@ -261,6 +266,7 @@ const KEYS: [(&str, Kind); 14] = [
     ("in_channels", Kind::Count),
     ("head_hidden", Kind::Count),
     ("mask_weight", Kind::Number),
+    ("align_top_down", Kind::Flag),
     ("use_mask", Kind::Flag),
     ("augment", Kind::Flag),
     ("learning_rate", Kind::Number),

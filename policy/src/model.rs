@@ -40,8 +40,10 @@ pub struct Geometry {
 
 impl Geometry {
     pub fn new(config: &KeyframeTransporterConfig) -> Self {
+        let finest = config.rotation_recursion + config.levels as u8 - 1;
+        let g = if config.align_top_down { So3Grid::top_down_alignment(finest) } else { [0.0, 0.0, 0.0, 1.0] };
         let grids: Vec<So3Grid> =
-            (0..config.levels).map(|l| So3Grid::new(config.rotation_recursion + l as u8)).collect();
+            (0..config.levels).map(|l| So3Grid::new(config.rotation_recursion + l as u8).rotated(g)).collect();
         let children =
             (0..config.levels.saturating_sub(1)).map(|l| grids[l].children_within_spacing(&grids[l + 1])).collect();
         let level0_table = rotation_table(&grids[0].rotations, config.kernel_res(0));

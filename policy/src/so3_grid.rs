@@ -75,6 +75,35 @@ impl So3Grid {
         Self { recursion, rotations }
     }
 
+    /// The grid left-multiplied by `g`: an isometry of SO(3), so spacings and the lists
+    /// linking levels stay as they were.
+    pub fn rotated(mut self, g: Quat) -> Self {
+        for r in &mut self.rotations {
+            *r = quat_mul(g, *r);
+        }
+        self
+    }
+
+    /// The rotation that, applied on the left of every level's grid, puts rotation (pixel
+    /// nearest the south pole, roll 0) of recursion `finest` exactly on the top-down tool
+    /// pose (tool z pointing down, tool x along world x). HEALPix has no pixel centre at the
+    /// poles, so the unaligned grid's nearest rotation to the most common grasp is up to half a
+    /// pixel away (24 to 28 degrees at recursion 1). Aligned, the same pixel's rolls are
+    /// top-down poses 60 / 2^finest degrees of yaw apart.
+    pub fn top_down_alignment(finest: u8) -> Quat {
+        let rolls = 6usize << finest;
+        let pixels = cdshealpix::nested::n_hash(finest);
+        let south = (0..pixels)
+            .min_by(|&a, &b| {
+                let lat = |p| cdshealpix::nested::center(finest, p).1;
+                lat(a).total_cmp(&lat(b))
+            })
+            .expect("a grid has pixels");
+        let r = So3Grid::new(finest).rotations[south as usize * rolls];
+        let top_down = [0.0, 1.0, 0.0, 0.0];
+        quat_mul(top_down, quat_conj(r))
+    }
+
     pub fn len(&self) -> usize {
         self.rotations.len()
     }
@@ -123,6 +152,50 @@ impl So3Grid {
 mod tests {
     use super::*;
 
+    /// The top-down tool rotation with the closing axis at `yaw`: Rz(yaw) Ry(pi).
+    fn top_down(yaw: f64) -> Quat {
+        quat_mul(axis_angle([0.0, 0.0, 1.0], yaw), [0.0, 1.0, 0.0, 0.0])
+    }
+
+    #[test]
+    fn aligned_a_top_down_pose_of_any_yaw_is_within_half_a_spacing() {
+        for finest in [1u8, 2, 3] {
+            let g = So3Grid::top_down_alignment(finest);
+            let grid = So3Grid::new(finest).rotated(g);
+            let unaligned = So3Grid::new(finest);
+            let mut worst_unaligned: f64 = 0.0;
+            for k in 0..=720 {
+                let q = top_down(k as f64 / 720.0 * 2.0 * PI);
+                let d = angle_between(grid.rotations[grid.nearest(q)], q);
+                assert!(
+                    d <= grid.spacing() / 2.0 + 1e-9,
+                    "rec {finest}, yaw {}: {:.2} deg",
+                    k as f64 / 2.0,
+                    d.to_degrees()
+                );
+                worst_unaligned = worst_unaligned.max(angle_between(unaligned.rotations[unaligned.nearest(q)], q));
+            }
+            // Without the alignment the pole is between pixels.
+            assert!(worst_unaligned > 0.6 * grid.spacing(), "rec {finest}: {:.1} deg", worst_unaligned.to_degrees());
+            // Exactly on it at yaw 0.
+            assert!(angle_between(grid.rotations[grid.nearest(top_down(0.0))], top_down(0.0)) < 1e-6);
+        }
+    }
+
+    #[test]
+    fn alignment_keeps_the_spacing() {
+        let g = So3Grid::top_down_alignment(2);
+        let a = So3Grid::new(1);
+        let b = So3Grid::new(1).rotated(g);
+        for i in [0, 17, 300] {
+            for j in [1, 42, 575] {
+                let before = angle_between(a.rotations[i], a.rotations[j]);
+                let after = angle_between(b.rotations[i], b.rotations[j]);
+                assert!((before - after).abs() < 1e-9);
+            }
+        }
+    }
+
     #[test]
     fn sizes_and_unit_quaternions() {
         for (r, n) in [(0u8, 72usize), (1, 576), (2, 4608)] {
@@ -167,8 +240,10 @@ mod tests {
     #[test]
     fn every_fine_rotation_is_a_candidate_of_its_nearest_coarse_rotation() {
         for r in [0u8, 1] {
-            let coarse = So3Grid::new(r);
-            let fine = So3Grid::new(r + 1);
+            // Aligned as the model aligns them (the finer grid's alignment for both).
+            let g = So3Grid::top_down_alignment(r + 1);
+            let coarse = So3Grid::new(r).rotated(g);
+            let fine = So3Grid::new(r + 1).rotated(g);
             let lists = coarse.children_within_spacing(&fine);
             for (i, f) in fine.rotations.iter().enumerate() {
                 let c = coarse.nearest(*f);

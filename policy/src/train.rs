@@ -357,6 +357,15 @@ impl Transporter {
             return Err(bad("no config.json: not a checkpoint folder".into()));
         }
         verify_checksums(dir).map_err(bad)?;
+        // A checkpoint written before the rotation grid could be aligned was trained on the
+        // unaligned grid; the default would silently give its rotation indices other meanings.
+        let raw: serde_json::Value = std::fs::read_to_string(dir.join("config.json"))
+            .ok()
+            .and_then(|s| serde_json::from_str(&s).ok())
+            .unwrap_or_default();
+        if raw.is_object() && raw.get("align_top_down").is_none() {
+            return Err(bad("config.json has no \"align_top_down\": the checkpoint predates the aligned rotation grid (and the label fixes of the same release); train it again".into()));
+        }
         let config = KeyframeTransporterConfig::from_json_file(&dir.join("config.json")).map_err(|e| bad(e))?;
         let mut t = Transporter::new(config.clone(), 0).map_err(|e| bad(format!("config.json: {e}")))?;
         if let Some(want) = expected {

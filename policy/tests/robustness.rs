@@ -198,3 +198,25 @@ fn resumed_training_reproduces_an_uninterrupted_run() {
     assert!(fit(&mut resumed, &samples, 4, 0, &split_dir, |_| {}).unwrap().is_none());
     let _ = KeyframeTransporterConfig::load(split_dir.join("config.json")).unwrap();
 }
+
+#[test]
+fn a_checkpoint_from_before_the_aligned_rotation_grid_is_refused() {
+    use sha2::{Digest, Sha256};
+    let dir = scratch("unaligned");
+    let t = Transporter::new(tiny(), 5).unwrap();
+    t.save(&dir).unwrap();
+    Transporter::load(&dir, None).unwrap();
+    // The config file as releases before the key wrote it, its checksum updated so that only
+    // the missing key is wrong.
+    let mut config = json_of(&t.config);
+    config.as_object_mut().unwrap().remove("align_top_down").expect("the key is written");
+    let text = serde_json::to_string_pretty(&config).unwrap();
+    std::fs::write(dir.join("config.json"), &text).unwrap();
+    let sums_path = dir.join("checksums.json");
+    let mut sums: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&sums_path).unwrap()).unwrap();
+    let hex: String = Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
+    sums["config.json"] = serde_json::Value::String(hex);
+    std::fs::write(&sums_path, serde_json::to_string(&sums).unwrap()).unwrap();
+    let e = Transporter::load(&dir, None).err().expect("refused").to_string();
+    assert!(e.contains("align_top_down") && e.contains("train it again"), "{e}");
+}
