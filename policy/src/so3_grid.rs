@@ -59,20 +59,26 @@ pub struct So3Grid {
 
 impl So3Grid {
     pub fn new(recursion: u8) -> Self {
-        let nside = 1u64 << recursion;
-        let rolls = 6 * nside;
+        let rolls = 6u64 << recursion;
         let pixels = cdshealpix::nested::n_hash(recursion);
         let mut rotations = Vec::with_capacity((pixels * rolls) as usize);
         for p in 0..pixels {
-            let (lon, lat) = cdshealpix::nested::center(recursion, p);
-            let theta = PI / 2.0 - lat;
-            let swing = quat_mul(axis_angle([0.0, 0.0, 1.0], lon), axis_angle([0.0, 1.0, 0.0], theta));
-            for k in 0..rolls {
-                let psi = (k as f64 + 0.5) * 2.0 * PI / rolls as f64;
-                rotations.push(quat_mul(swing, axis_angle([0.0, 0.0, 1.0], psi)));
-            }
+            let swing = Self::swing(recursion, p);
+            rotations.extend((0..rolls).map(|k| quat_mul(swing, Self::roll(recursion, k))));
         }
         Self { recursion, rotations }
+    }
+
+    /// Rz(phi) Ry(theta): the tool axis to pixel `p`'s centre (theta, phi).
+    fn swing(recursion: u8, p: u64) -> Quat {
+        let (lon, lat) = cdshealpix::nested::center(recursion, p);
+        quat_mul(axis_angle([0.0, 0.0, 1.0], lon), axis_angle([0.0, 1.0, 0.0], PI / 2.0 - lat))
+    }
+
+    /// Rz(psi) at the centre of roll cell `k`.
+    fn roll(recursion: u8, k: u64) -> Quat {
+        let rolls = 6u64 << recursion;
+        axis_angle([0.0, 0.0, 1.0], (k as f64 + 0.5) * 2.0 * PI / rolls as f64)
     }
 
     /// The grid left-multiplied by `g`: an isometry of SO(3), so spacings and the lists
@@ -91,15 +97,11 @@ impl So3Grid {
     /// pixel away (24 to 28 degrees at recursion 1). Aligned, the same pixel's rolls are
     /// top-down poses 60 / 2^finest degrees of yaw apart.
     pub fn top_down_alignment(finest: u8) -> Quat {
-        let rolls = 6usize << finest;
-        let pixels = cdshealpix::nested::n_hash(finest);
-        let south = (0..pixels)
-            .min_by(|&a, &b| {
-                let lat = |p| cdshealpix::nested::center(finest, p).1;
-                lat(a).total_cmp(&lat(b))
-            })
+        let lat = |p| cdshealpix::nested::center(finest, p).1;
+        let south = (0..cdshealpix::nested::n_hash(finest))
+            .min_by(|&a, &b| lat(a).total_cmp(&lat(b)))
             .expect("a grid has pixels");
-        let r = So3Grid::new(finest).rotations[south as usize * rolls];
+        let r = quat_mul(Self::swing(finest, south), Self::roll(finest, 0));
         let top_down = [0.0, 1.0, 0.0, 0.0];
         quat_mul(top_down, quat_conj(r))
     }

@@ -36,6 +36,8 @@ pub(crate) const DRAWERS: [(&str, &str, f64, f64, f64); 3] = [
 ];
 /// How far the handles stand out in front of the chest's centre (prop file).
 const HANDLE_Y: f64 = 0.215;
+/// How far in front of the bar's axis the tool centre grips it.
+const GRIP_SHORT_OF_BAR: f64 = 0.005;
 
 /// The scripted pull of `variation`'s drawer from a chest with its frame at `t` (shared with
 /// put_item_in_drawer): in front of the handle, on it, pulled out. The approach is turned
@@ -98,7 +100,7 @@ impl Task for OpenDrawer {
                 format!("the {option} drawer pulled out > 0.15 m"),
                 Condition::joint_moved(world, &joint, 0.15),
             )],
-            demo: pull_steps(t, variation, DRAWERS[variation].3, 0.005),
+            demo: pull_steps(t, variation, DRAWERS[variation].3, GRIP_SHORT_OF_BAR),
         })
     }
 }

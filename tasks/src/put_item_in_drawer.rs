@@ -14,7 +14,7 @@
 //! nothing more: the gripper may still hold the block.
 
 use crate::frames::{grip, gripper_rotation};
-use crate::open_drawer::{pull_steps, DRAWERS};
+use crate::open_drawer::{pull_steps, OpenDrawer, DRAWERS};
 use harness::conditions::{Check, Condition, Frame, Region, Volume};
 use harness::execute::Keyframe;
 use harness::geometry::Geometry;
@@ -70,12 +70,13 @@ impl Task for PutItemInDrawer {
         "open a drawer (bottom, middle or top) and put the block from the chest's top into it"
     }
 
+    /// open_drawer's chest, placed as open_drawer places it.
     fn footprint(&self) -> ([f64; 2], [f64; 2]) {
-        ([-0.2, -0.2], [0.2, 0.5])
+        OpenDrawer.footprint()
     }
 
     fn yaw_range(&self) -> (f64, f64) {
-        (-std::f64::consts::FRAC_PI_8, std::f64::consts::FRAC_PI_8)
+        OpenDrawer.yaw_range()
     }
 
     fn variation_count(&self) -> usize {
