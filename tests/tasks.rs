@@ -412,6 +412,74 @@ task_tests! {
     }
 }
 
+task_tests! {
+    insert_onto_square_peg,
+    "insert_onto_square_peg",
+    use harness::math::DVec3;
+    use harness::task::instantiate;
+    #[test]
+    fn a_ring_turned_45_degrees_stays_on_the_pegs_top() {
+        // The peg's diagonal, 35 mm, is wider than the 30 mm hole: turned 45 degrees over the
+        // peg and let go 1 cm above its top, the ring comes to rest on the peg's corners.
+        super::edited_demo_fails_its_check("insert_onto_square_peg", "ring on the red peg's +x side", &|k| {
+            let n = k.len();
+            let turn = harness::math::DQuat::from_rotation_z(std::f64::consts::FRAC_PI_4);
+            for kf in &mut k[n - 2..] {
+                kf.pose.rotation = kf.pose.rotation * turn;
+            }
+            k[n - 1].pose.translation.z += 0.02;
+        });
+    }
+    #[test]
+    fn any_of_the_three_pegs_can_be_the_target_and_the_others_differ() {
+        let t = tasks::by_name("insert_onto_square_peg").unwrap();
+        let variation = 4; // blue
+        let blue = [0.0, 0.0, 1.0, 1.0];
+        let mut red_at = [0usize; 3];
+        for seed in 0..60 {
+            let inst = instantiate(t.as_ref(), seed, variation).unwrap();
+            let colours: Vec<[f32; 4]> = (0..3)
+                .map(|i| inst.world.objects().iter().find(|o| o.name == format!("peg_{i}/peg")).unwrap().rgba)
+                .collect();
+            let targets: Vec<usize> = (0..3).filter(|&i| colours[i] == blue).collect();
+            assert_eq!(targets.len(), 1, "seed {seed}: pegs coloured {colours:?}");
+            let others: Vec<[f32; 4]> = (0..3).filter(|&i| i != targets[0]).map(|i| colours[i]).collect();
+            assert_ne!(others[0], others[1], "seed {seed}: the other pegs share a colour");
+            red_at[targets[0]] += 1;
+        }
+        assert!(red_at.iter().all(|&n| n >= 10), "the blue peg's place over 60 seeds: {red_at:?}");
+    }
+    #[test]
+    fn the_ring_put_on_a_peg_of_another_colour_fails() {
+        for seed in 0..5 {
+            let t = tasks::by_name("insert_onto_square_peg").unwrap();
+            let inst = instantiate(t.as_ref(), seed, 0).unwrap();
+            let w = &inst.world;
+            let release = inst.demo_keyframes().last().unwrap().pose.translation;
+            let mut pegs: Vec<DVec3> = w
+                .objects()
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| o.name.ends_with("/peg"))
+                .map(|(i, _)| w.object_pose(i).translation)
+                .collect();
+            assert_eq!(pegs.len(), 3);
+            let horizontal = |a: DVec3, b: DVec3| (a - b).truncate().length();
+            pegs.sort_by(|a, b| horizontal(*a, release).total_cmp(&horizontal(*b, release)));
+            assert!(horizontal(pegs[0], release) < 1e-6, "the demo lets go over a peg");
+            let shift = DVec3::new(pegs[1].x - pegs[0].x, pegs[1].y - pegs[0].y, 0.0);
+            let (success, _, why) = super::run("insert_onto_square_peg", seed, &|k| {
+                let n = k.len();
+                for kf in &mut k[n - 2..] {
+                    kf.pose.translation += shift;
+                }
+            });
+            assert!(!success, "seed {seed} succeeds on the wrong peg:\n{why}");
+            assert!(why.contains("[ ] ring on the red peg's -y side"), "seed {seed}:\n{why}");
+        }
+    }
+}
+
 /// The edited demo fails on seeds 0 to 4, and the named check is among the unmet ones.
 fn edited_demo_fails_its_check(task: &str, check: &str, edit: &dyn Fn(&mut Vec<Keyframe>)) {
     for seed in 0..5 {
@@ -436,6 +504,7 @@ fn every_task_is_listed_with_a_description() {
         "meat_off_grill",
         "put_item_in_drawer",
         "put_money_in_safe",
+        "insert_onto_square_peg",
     ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }

@@ -93,6 +93,11 @@ fn every_variation_of_put_money_in_safe() {
 }
 
 #[test]
+fn every_variation_of_insert_onto_square_peg() {
+    every_variation_succeeds("insert_onto_square_peg", 20, 20);
+}
+
+#[test]
 fn an_unknown_variation_is_refused() {
     let t = tasks::by_name("open_drawer").unwrap();
     let e = harness::task::instantiate(t.as_ref(), 0, 3).err().unwrap().to_string();

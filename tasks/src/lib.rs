@@ -6,6 +6,7 @@ mod frames;
 mod sampling;
 
 pub mod close_jar;
+pub mod insert_onto_square_peg;
 pub mod meat_off_grill;
 pub mod open_drawer;
 pub mod place_wine_at_rack_location;
@@ -34,6 +35,7 @@ pub fn all() -> Vec<Arc<dyn Task>> {
         Arc::new(meat_off_grill::MeatOffGrill),
         Arc::new(put_item_in_drawer::PutItemInDrawer),
         Arc::new(put_money_in_safe::PutMoneyInSafe),
+        Arc::new(insert_onto_square_peg::InsertOntoSquarePeg),
     ]
 }
 
