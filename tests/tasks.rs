@@ -480,6 +480,45 @@ task_tests! {
     }
 }
 
+task_tests! {
+    light_bulb_in,
+    "light_bulb_in",
+    use harness::math::DVec3;
+    use harness::task::instantiate;
+    #[test]
+    fn screwing_the_other_holders_bulb_in_fails() {
+        for seed in 0..5 {
+            let t = tasks::by_name("light_bulb_in").unwrap();
+            let inst = instantiate(t.as_ref(), seed, 0).unwrap();
+            let w = &inst.world;
+            let at = |name: &str| w.object_pose(w.object_id(name).unwrap()).translation;
+            let shift = (at("bulb_1") - at("bulb_0")) * DVec3::new(1.0, 1.0, 0.0);
+            let (success, _, why) = super::run("light_bulb_in", seed, &|k| {
+                for kf in &mut k[..3] {
+                    kf.pose.translation += shift;
+                }
+            });
+            assert!(!success, "seed {seed} succeeds with the other bulb:\n{why}");
+            assert!(why.contains("[ ] the red holder's bulb in the socket"), "seed {seed}:\n{why}");
+        }
+    }
+    #[test]
+    fn letting_go_4cm_beside_the_socket_fails() {
+        super::edited_demo_fails_its_check("light_bulb_in", "the red holder's bulb in the socket", &|k| {
+            let n = k.len();
+            for kf in &mut k[n - 2..] {
+                kf.pose.translation.x += 0.04;
+            }
+        });
+    }
+    #[test]
+    fn keeping_hold_of_the_bulb_fails() {
+        super::edited_demo_fails_its_check("light_bulb_in", "nothing grasped", &|k| {
+            k.last_mut().unwrap().gripper_open = 0.0;
+        });
+    }
+}
+
 /// The edited demo fails on seeds 0 to 4, and the named check is among the unmet ones.
 fn edited_demo_fails_its_check(task: &str, check: &str, edit: &dyn Fn(&mut Vec<Keyframe>)) {
     for seed in 0..5 {
@@ -505,6 +544,7 @@ fn every_task_is_listed_with_a_description() {
         "put_item_in_drawer",
         "put_money_in_safe",
         "insert_onto_square_peg",
+        "light_bulb_in",
     ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }

@@ -98,6 +98,11 @@ fn every_variation_of_insert_onto_square_peg() {
 }
 
 #[test]
+fn every_variation_of_light_bulb_in() {
+    every_variation_succeeds("light_bulb_in", 20, 20);
+}
+
+#[test]
 fn an_unknown_variation_is_refused() {
     let t = tasks::by_name("open_drawer").unwrap();
     let e = harness::task::instantiate(t.as_ref(), 0, 3).err().unwrap().to_string();

@@ -7,6 +7,7 @@ mod sampling;
 
 pub mod close_jar;
 pub mod insert_onto_square_peg;
+pub mod light_bulb_in;
 pub mod meat_off_grill;
 pub mod open_drawer;
 pub mod place_wine_at_rack_location;
@@ -36,6 +37,7 @@ pub fn all() -> Vec<Arc<dyn Task>> {
         Arc::new(put_item_in_drawer::PutItemInDrawer),
         Arc::new(put_money_in_safe::PutMoneyInSafe),
         Arc::new(insert_onto_square_peg::InsertOntoSquarePeg),
+        Arc::new(light_bulb_in::LightBulbIn),
     ]
 }
 
