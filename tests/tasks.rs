@@ -519,6 +519,70 @@ task_tests! {
     }
 }
 
+task_tests! {
+    place_shape_in_shape_sorter,
+    "place_shape_in_shape_sorter",
+    #[test]
+    fn a_cube_turned_45_degrees_stays_on_the_lid() {
+        // Its diagonal, 59 mm, is wider than the 46 mm hole: let go 1 cm above the lid, turned
+        // 45 degrees over the hole, it comes to rest on the lid.
+        super::edited_demo_fails_its_check("place_shape_in_shape_sorter", "the cube inside the sorter", &|k| {
+            let n = k.len();
+            let turn = harness::math::DQuat::from_rotation_z(std::f64::consts::FRAC_PI_4);
+            for kf in &mut k[n - 2..] {
+                kf.pose.rotation = kf.pose.rotation * turn;
+            }
+            k[n - 1].pose.translation.z += 0.02;
+        });
+    }
+    #[test]
+    fn a_cube_over_the_stars_hole_stays_on_the_lid() {
+        // The star's hole is 49 mm to the cube's +x and 48 mm to its -y in the sorter's frame.
+        for seed in 0..5 {
+            let t = tasks::by_name("place_shape_in_shape_sorter").unwrap();
+            let inst = harness::task::instantiate(t.as_ref(), seed, 0).unwrap();
+            let w = &inst.world;
+            let sorter = w.object_pose(w.object_id("shape_sorter").unwrap());
+            let shift = sorter.rotation * harness::math::DVec3::new(0.049, -0.048, 0.0);
+            let (success, _, why) = super::run("place_shape_in_shape_sorter", seed, &|k| {
+                let n = k.len();
+                for kf in &mut k[n - 2..] {
+                    kf.pose.translation += shift;
+                }
+            });
+            assert!(!success, "seed {seed}: the cube went through the star's hole:\n{why}");
+        }
+    }
+    #[test]
+    fn the_moon_turned_half_round_does_not_go_in() {
+        // The moon maps onto itself by no turn: the wrong way round over its hole, its horns
+        // rest on the lid.
+        for seed in 0..5 {
+            let t = tasks::by_name("place_shape_in_shape_sorter").unwrap();
+            let mut env = harness::env::Env::new(t, harness::env::EnvConfig { render: false, ..Default::default() });
+            env.reset(seed, 4).unwrap();
+            let mut keyframes = env.episode().unwrap().demo_keyframes();
+            let n = keyframes.len();
+            let release = keyframes[n - 1].pose.translation;
+            let turn = harness::math::DQuat::from_rotation_z(std::f64::consts::PI);
+            for kf in &mut keyframes[n - 2..] {
+                // Turned about the hole's centre (the tool centre is off the moon's middle).
+                let hole = env.world().unwrap().object_pose(env.world().unwrap().object_id("shape_sorter").unwrap())
+                    * harness::math::DVec3::new(0.059, -0.052, 0.0);
+                let about = harness::math::DVec3::new(hole.x, hole.y, release.z);
+                kf.pose.translation = about + turn * (kf.pose.translation - about);
+                kf.pose.rotation = turn * kf.pose.rotation;
+            }
+            let mut success = false;
+            for kf in &keyframes {
+                let r = env.step_keyframe(kf).unwrap();
+                success = r.info.evaluation.success;
+            }
+            assert!(!success, "seed {seed}: the moon went in the wrong way round");
+        }
+    }
+}
+
 /// The edited demo fails on seeds 0 to 4, and the named check is among the unmet ones.
 fn edited_demo_fails_its_check(task: &str, check: &str, edit: &dyn Fn(&mut Vec<Keyframe>)) {
     for seed in 0..5 {
@@ -545,6 +609,7 @@ fn every_task_is_listed_with_a_description() {
         "put_money_in_safe",
         "insert_onto_square_peg",
         "light_bulb_in",
+        "place_shape_in_shape_sorter",
     ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }

@@ -103,6 +103,11 @@ fn every_variation_of_light_bulb_in() {
 }
 
 #[test]
+fn every_variation_of_place_shape_in_shape_sorter() {
+    every_variation_succeeds("place_shape_in_shape_sorter", 5, 5);
+}
+
+#[test]
 fn an_unknown_variation_is_refused() {
     let t = tasks::by_name("open_drawer").unwrap();
     let e = harness::task::instantiate(t.as_ref(), 0, 3).err().unwrap().to_string();

@@ -2,7 +2,9 @@
 <!--
   Chest of drawers for open_drawer and put_item_in_drawer (rlbench18.md 2.1). Frame: origin on
   the table under the chest's centre, drawers sliding out along +y. Carcass 0.38 m cube on four
-  0.093 m legs; three drawers 0.37 x 0.38 x 0.118 m at z 0.100-0.218, 0.220-0.338, 0.340-0.458,
+  0.093 m legs; three drawers 0.37 x 0.38 x 0.118 m at z 0.100-0.218, 0.220-0.338, 0.340-0.458
+  (their fronts 0.112 m tall, 8 mm apart: fronts 2 mm apart caught on each other as a pulled
+  drawer pitched in its joint, and dragged the drawer above along),
   each on a prismatic joint 0 to 0.30 m.
   Estimates (the RLBench model is a mesh): the bar handles stand 25 mm proud of the drawer fronts
   on two posts (RLBench's sit at 6 mm, which the longer 2F-85 pads cannot reach around), the
@@ -35,8 +37,8 @@
     <inertial><mass value="5.3"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
   </link>
   <link name="drawer_bottom">
-    <visual><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.118"/></geometry><material name="drawer_wood"/></visual>
-    <collision><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.118"/></geometry></collision>
+    <visual><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.112"/></geometry><material name="drawer_wood"/></visual>
+    <collision><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.112"/></geometry></collision>
     <visual><origin xyz="0 0 -0.055"/><geometry><box size="0.35 0.36 0.008"/></geometry><material name="drawer_wood"/></visual>
     <collision><origin xyz="0 0 -0.055"/><geometry><box size="0.35 0.36 0.008"/></geometry></collision>
     <visual><origin xyz="-0.177 0 -0.005"/><geometry><box size="0.008 0.36 0.1"/></geometry><material name="drawer_wood"/></visual>
@@ -60,8 +62,8 @@
     <dynamics damping="2.0" friction="0.3"/>
   </joint>
   <link name="drawer_middle">
-    <visual><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.118"/></geometry><material name="drawer_wood"/></visual>
-    <collision><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.118"/></geometry></collision>
+    <visual><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.112"/></geometry><material name="drawer_wood"/></visual>
+    <collision><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.112"/></geometry></collision>
     <visual><origin xyz="0 0 -0.055"/><geometry><box size="0.35 0.36 0.008"/></geometry><material name="drawer_wood"/></visual>
     <collision><origin xyz="0 0 -0.055"/><geometry><box size="0.35 0.36 0.008"/></geometry></collision>
     <visual><origin xyz="-0.177 0 -0.005"/><geometry><box size="0.008 0.36 0.1"/></geometry><material name="drawer_wood"/></visual>
@@ -85,8 +87,8 @@
     <dynamics damping="2.0" friction="0.3"/>
   </joint>
   <link name="drawer_top">
-    <visual><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.118"/></geometry><material name="drawer_wood"/></visual>
-    <collision><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.118"/></geometry></collision>
+    <visual><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.112"/></geometry><material name="drawer_wood"/></visual>
+    <collision><origin xyz="0 0.184 0"/><geometry><box size="0.37 0.012 0.112"/></geometry></collision>
     <visual><origin xyz="0 0 -0.055"/><geometry><box size="0.35 0.36 0.008"/></geometry><material name="drawer_wood"/></visual>
     <collision><origin xyz="0 0 -0.055"/><geometry><box size="0.35 0.36 0.008"/></geometry></collision>
     <visual><origin xyz="-0.177 0 -0.005"/><geometry><box size="0.008 0.36 0.1"/></geometry><material name="drawer_wood"/></visual>

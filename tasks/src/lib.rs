@@ -3,6 +3,7 @@
 
 mod colors;
 mod frames;
+mod outline;
 mod sampling;
 
 pub mod close_jar;
@@ -10,6 +11,7 @@ pub mod insert_onto_square_peg;
 pub mod light_bulb_in;
 pub mod meat_off_grill;
 pub mod open_drawer;
+pub mod place_shape_in_shape_sorter;
 pub mod place_wine_at_rack_location;
 pub mod push_buttons;
 pub mod put_item_in_drawer;
@@ -38,6 +40,7 @@ pub fn all() -> Vec<Arc<dyn Task>> {
         Arc::new(put_money_in_safe::PutMoneyInSafe),
         Arc::new(insert_onto_square_peg::InsertOntoSquarePeg),
         Arc::new(light_bulb_in::LightBulbIn),
+        Arc::new(place_shape_in_shape_sorter::PlaceShapeInShapeSorter),
     ]
 }
 
