@@ -21,7 +21,9 @@
 //! and five points, the moon eight pieces along its arc). The sorter is built here from boxes
 //! rather than read from a prop file: its lid is cut into strips around holes that are the very
 //! outlines the shapes are built from, grown by the clearance (`outline::plate_with_holes`),
-//! so a hole and its shape cannot drift apart. The shapes weigh what wood of their size would
+//! so a hole and its shape cannot drift apart. The pads close along an axis of the shape's
+//! mirror symmetry, of the symmetric choices the one whose open pads land farthest from the
+//! other shapes; the shape is let 1 cm into its hole and falls through. The shapes weigh what wood of their size would
 //! (RLBench's model gives the cube 6.6 kg); they are carried attached, so only the fall sees
 //! the mass.
 
@@ -43,8 +45,8 @@ pub struct PlaceShapeInShapeSorter;
 /// The sorter's centre in T, its outer half width, and its lid (z from and to).
 const SORTER_XY: [f64; 2] = [0.0, -0.150];
 const SORTER_HALF: f64 = 0.089;
-/// The walls are thin (5 mm) so that the moon's hole, 3 cm from the sorter's edge as in
-/// RLBench, stays clear of them.
+/// The walls are thin (5 mm) so that the moon's hole, its centre 3.7 cm from the sorter's edge
+/// as in RLBench, stays clear of them.
 const WALL: f64 = 0.005;
 const LID_Z: (f64, f64) = (0.131, 0.143);
 /// Strip width of the lid's boxes: a hole's edge is widened by less than this.
