@@ -421,14 +421,11 @@ task_tests! {
     fn a_ring_turned_45_degrees_stays_on_the_pegs_top() {
         // The peg's diagonal, 35 mm, is wider than the 30 mm hole: turned 45 degrees over the
         // peg and let go 1 cm above its top, the ring comes to rest on the peg's corners.
-        super::edited_demo_fails_its_check("insert_onto_square_peg", "ring on the red peg's +x side", &|k| {
-            let n = k.len();
-            let turn = harness::math::DQuat::from_rotation_z(std::f64::consts::FRAC_PI_4);
-            for kf in &mut k[n - 2..] {
-                kf.pose.rotation = kf.pose.rotation * turn;
-            }
-            k[n - 1].pose.translation.z += 0.02;
-        });
+        super::edited_demo_fails_its_check(
+            "insert_onto_square_peg",
+            "ring on the red peg's +x side",
+            &super::turned_45_degrees_and_let_go_2cm_higher,
+        );
     }
     #[test]
     fn any_of_the_three_pegs_can_be_the_target_and_the_others_differ() {
@@ -526,14 +523,11 @@ task_tests! {
     fn a_cube_turned_45_degrees_stays_on_the_lid() {
         // Its diagonal, 59 mm, is wider than the 46 mm hole: let go 1 cm above the lid, turned
         // 45 degrees over the hole, it comes to rest on the lid.
-        super::edited_demo_fails_its_check("place_shape_in_shape_sorter", "the cube inside the sorter", &|k| {
-            let n = k.len();
-            let turn = harness::math::DQuat::from_rotation_z(std::f64::consts::FRAC_PI_4);
-            for kf in &mut k[n - 2..] {
-                kf.pose.rotation = kf.pose.rotation * turn;
-            }
-            k[n - 1].pose.translation.z += 0.02;
-        });
+        super::edited_demo_fails_its_check(
+            "place_shape_in_shape_sorter",
+            "the cube inside the sorter",
+            &super::turned_45_degrees_and_let_go_2cm_higher,
+        );
     }
     #[test]
     fn a_cube_over_the_stars_hole_stays_on_the_lid() {
@@ -581,6 +575,18 @@ task_tests! {
             assert!(!success, "seed {seed}: the moon went in the wrong way round");
         }
     }
+}
+
+/// The last two keyframes (over the fixture, and down and let go) turned 45 degrees about the
+/// tool axis, and the release 2 cm higher: a square part then meets its square hole or peg
+/// corner first.
+fn turned_45_degrees_and_let_go_2cm_higher(k: &mut Vec<Keyframe>) {
+    let n = k.len();
+    let turn = harness::math::DQuat::from_rotation_z(std::f64::consts::FRAC_PI_4);
+    for kf in &mut k[n - 2..] {
+        kf.pose.rotation = kf.pose.rotation * turn;
+    }
+    k[n - 1].pose.translation.z += 0.02;
 }
 
 /// The edited demo fails on seeds 0 to 4, and the named check is among the unmet ones.
