@@ -75,15 +75,9 @@ impl World {
     }
 
     pub fn open_gripper(&mut self, on_step: &mut dyn FnMut(&World)) -> Result<GripperReport, Instability> {
+        let released = self.release_all();
         let target = self.robot.open_value;
         let mut steps = 0;
-        // The pads press GRIP_DEPTH into what they hold. Let go of it only once they have
-        // opened clear of it: let go at once, the solver pushes the overlap apart and kicks the
-        // object sideways by millimetres, enough to jam a shape on its hole's edge.
-        while self.pads_touch_held() && self.move_fingers_towards(target, on_step)? {
-            steps += 1;
-        }
-        let released = self.release_all();
         while self.move_fingers_towards(target, on_step)? {
             steps += 1;
         }
@@ -117,22 +111,6 @@ impl World {
         };
         let attached = self.attach_between_pads();
         Ok(GripperReport { steps, closed: Some(stop), attached, released: Vec::new() })
-    }
-
-    /// Whether a finger pad overlaps or touches anything the gripper holds.
-    fn pads_touch_held(&self) -> bool {
-        let held: Vec<ColliderHandle> =
-            self.held.iter().flat_map(|h| self.objects[h.object].colliders.iter().copied()).collect();
-        self.robot.finger_links.iter().filter_map(|&l| self.link_body(l)).any(|body| {
-            self.physics.bodies[body].colliders().iter().any(|&fc| {
-                let finger = &self.physics.colliders[fc];
-                held.iter().any(|&hc| {
-                    let other = &self.physics.colliders[hc];
-                    query::contact(finger.position(), finger.shape(), other.position(), other.shape(), 0.0)
-                        .is_ok_and(|c| c.is_some_and(|c| c.dist <= 0.0))
-                })
-            })
-        })
     }
 
     /// Smallest distance from a finger to any non-robot collider, and its deepest penetration.
