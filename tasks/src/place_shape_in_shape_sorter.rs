@@ -77,9 +77,9 @@ struct ShapeKind {
     cylinder: Option<f64>,
     height: f64,
     symmetry: Option<usize>,
-    /// The closing axis's yaw in the shape's frame; the turns that map the shape onto itself
+    /// The closing axes' yaws in the shape's frame; the turns that map the shape onto itself
     /// give the other ways to grasp it.
-    grasp_yaw: f64,
+    grasp_yaws: Vec<f64>,
     /// Centre of the hole, in the sorter's frame, and how the hole is turned there.
     hole_xy: Point,
     hole_yaw: f64,
@@ -116,7 +116,7 @@ fn shapes() -> Vec<ShapeKind> {
             cylinder: None,
             height: 0.042,
             symmetry: Some(4),
-            grasp_yaw: 0.0,
+            grasp_yaws: vec![0.0],
             hole_xy: [-0.049, 0.049],
             hole_yaw: 0.0,
             rgba: [0.85, 0.2, 0.2, 1.0],
@@ -127,7 +127,7 @@ fn shapes() -> Vec<ShapeKind> {
             cylinder: Some(cyl_r),
             height: 0.042,
             symmetry: None,
-            grasp_yaw: 0.0,
+            grasp_yaws: vec![0.0],
             hole_xy: [-0.050, -0.048],
             hole_yaw: 0.0,
             rgba: [0.2, 0.45, 0.85, 1.0],
@@ -140,7 +140,7 @@ fn shapes() -> Vec<ShapeKind> {
             symmetry: Some(3),
             // Across from a flat side to the opposite edge: closing on two slanted sides would
             // squeeze the prism out sideways.
-            grasp_yaw: PI / 2.0,
+            grasp_yaws: vec![PI / 2.0],
             hole_xy: [0.050, 0.055],
             // A corner towards the sorter's middle: pointing out, it would reach the wall.
             hole_yaw: PI,
@@ -154,7 +154,7 @@ fn shapes() -> Vec<ShapeKind> {
             symmetry: Some(5),
             // Through a point and the notch opposite: the star is symmetric about that line,
             // so the pads turn it no way as they centre it.
-            grasp_yaw: PI / 2.0,
+            grasp_yaws: vec![PI / 2.0],
             hole_xy: [0.0, 0.001],
             hole_yaw: 0.0,
             rgba: [0.9, 0.75, 0.15, 1.0],
@@ -165,8 +165,10 @@ fn shapes() -> Vec<ShapeKind> {
             cylinder: None,
             height: 0.035,
             symmetry: Some(1),
-            // Across the crescent's widest part, 20 mm from outer to inner edge.
-            grasp_yaw: 0.0,
+            // Across the crescent's widest part, 20 mm from outer to inner edge, or from horn
+            // to horn: about both, the moon is mirror-symmetric, and having two lets the pads
+            // keep off a neighbour (no turn maps the moon onto itself to give another).
+            grasp_yaws: vec![0.0, PI / 2.0],
             hole_xy: [0.059, -0.052],
             hole_yaw: 0.0,
             rgba: [0.6, 0.3, 0.75, 1.0],
@@ -224,15 +226,14 @@ impl ShapeKind {
     }
 
     /// Every way to grasp the shape, as (middle between the pads, closing-axis yaw) in its
-    /// frame: the grasp turned by each turn that maps the shape onto itself, and for the
+    /// frame: each grasp axis turned by each turn that maps the shape onto itself, and for the
     /// cylinder, twelve directions.
     fn grasp_options(&self) -> Vec<(Point, f64)> {
         let turns = self.symmetry.unwrap_or(12);
-        (0..turns)
-            .map(|m| {
-                let axis = self.grasp_yaw + TAU * m as f64 / turns as f64;
-                (self.grip_middle(axis), axis)
-            })
+        self.grasp_yaws
+            .iter()
+            .flat_map(|&base| (0..turns).map(move |m| base + TAU * m as f64 / turns as f64))
+            .map(|axis| (self.grip_middle(axis), axis))
             .collect()
     }
 
@@ -564,7 +565,7 @@ mod tests {
         let kinds = shapes();
         for kind in &kinds {
             for &yaw in &[0.0, 0.5, -0.5, 1.4, 2.9, -2.9, 3.1] {
-                let (g, d) = grasp_and_drop_yaws(kind, yaw, kind.grasp_yaw);
+                let (g, d) = grasp_and_drop_yaws(kind, yaw, kind.grasp_yaws[0]);
                 // The shape turns with the wrist: by the same angle, modulo a full turn.
                 let turn = wrap(d - g);
                 let shape_turn = wrap(kind.drop_yaw(yaw) - yaw);
