@@ -577,6 +577,60 @@ task_tests! {
     }
 }
 
+task_tests! {
+    put_groceries_in_cupboard,
+    "put_groceries_in_cupboard",
+    use harness::math::DVec3;
+    use harness::task::{instantiate, WORKSPACE_CENTRE, WORKSPACE_SIZE};
+    const NAMES: [&str; 9] =
+        ["crackers", "chocolate_jello", "strawberry_jello", "soup", "tuna", "spam", "coffee", "mustard", "sugar"];
+    #[test]
+    fn letting_go_before_the_cupboard_fails() {
+        // Released 10 cm further out than where the insertion starts, the crackers fall to
+        // the table in front of the cupboard.
+        super::edited_demo_fails_its_check("put_groceries_in_cupboard", "the crackers on the bottom shelf", &|k| {
+            let n = k.len();
+            let (entry, release) = (k[n - 2].pose.translation, k[n - 1].pose.translation);
+            k[n - 1].pose.translation = entry + (entry - release).normalize() * 0.10;
+        });
+    }
+    #[test]
+    fn keeping_hold_of_the_crackers_fails() {
+        super::edited_demo_fails_its_check("put_groceries_in_cupboard", "nothing grasped", &|k| {
+            k.last_mut().unwrap().gripper_open = 0.0;
+        });
+    }
+    #[test]
+    fn groceries_spread_over_the_workspace_clear_of_the_cupboard_and_its_front() {
+        let t = tasks::by_name("put_groceries_in_cupboard").unwrap();
+        let mut spread = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
+        for seed in 0..30 {
+            let inst = instantiate(t.as_ref(), seed, 0).unwrap();
+            let w = &inst.world;
+            let xy: Vec<DVec3> = NAMES.iter().map(|n| w.object_pose(w.object_id(n).unwrap()).translation).collect();
+            for (i, p) in xy.iter().enumerate() {
+                for a in 0..2 {
+                    let (c, h) = (WORKSPACE_CENTRE[a], WORKSPACE_SIZE[a] / 2.0);
+                    assert!((p[a] - c).abs() < h, "seed {seed}: the {} outside the workspace at {p:?}", NAMES[i]);
+                    spread[a] = [spread[a][0].min(p[a]), spread[a][1].max(p[a])];
+                }
+                // In the cupboard's frame: not on it, nor in the 15 cm before its opening.
+                let local = inst.task_pose.inverse() * *p;
+                let on_it = local.x > -0.15 && local.x < 0.32 && local.y.abs() < 0.25;
+                assert!(!on_it, "seed {seed}: the {} at {local:?} in the cupboard's frame", NAMES[i]);
+                for (j, q) in xy.iter().enumerate().take(i) {
+                    let d = ((p.x - q.x).powi(2) + (p.y - q.y).powi(2)).sqrt();
+                    assert!(d > 0.099, "seed {seed}: the {} and the {} {d:.3} apart", NAMES[i], NAMES[j]);
+                }
+            }
+        }
+        for a in 0..2 {
+            let covered = (spread[a][1] - spread[a][0]) / WORKSPACE_SIZE[a];
+            assert!(covered > 0.8, "axis {a}: groceries only over {:.0}% of the workspace", covered * 100.0);
+        }
+    }
+}
+
 /// The last two keyframes (over the fixture, and down and let go) turned 45 degrees about the
 /// tool axis, and the release 2 cm higher: a square part then meets its square hole or peg
 /// corner first.
@@ -616,6 +670,7 @@ fn every_task_is_listed_with_a_description() {
         "insert_onto_square_peg",
         "light_bulb_in",
         "place_shape_in_shape_sorter",
+        "put_groceries_in_cupboard",
     ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }

@@ -108,6 +108,11 @@ fn every_variation_of_place_shape_in_shape_sorter() {
 }
 
 #[test]
+fn every_variation_of_put_groceries_in_cupboard() {
+    every_variation_succeeds("put_groceries_in_cupboard", 9, 9);
+}
+
+#[test]
 fn an_unknown_variation_is_refused() {
     let t = tasks::by_name("open_drawer").unwrap();
     let e = harness::task::instantiate(t.as_ref(), 0, 3).err().unwrap().to_string();

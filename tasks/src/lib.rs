@@ -14,6 +14,7 @@ pub mod open_drawer;
 pub mod place_shape_in_shape_sorter;
 pub mod place_wine_at_rack_location;
 pub mod push_buttons;
+pub mod put_groceries_in_cupboard;
 pub mod put_item_in_drawer;
 pub mod put_money_in_safe;
 pub mod reach_and_drag;
@@ -41,6 +42,7 @@ pub fn all() -> Vec<Arc<dyn Task>> {
         Arc::new(insert_onto_square_peg::InsertOntoSquarePeg),
         Arc::new(light_bulb_in::LightBulbIn),
         Arc::new(place_shape_in_shape_sorter::PlaceShapeInShapeSorter),
+        Arc::new(put_groceries_in_cupboard::PutGroceriesInCupboard),
     ]
 }
 

@@ -157,6 +157,13 @@ impl Spawner {
         Self { boundaries: boundaries.to_vec(), placed: Vec::new() }
     }
 
+    /// Keeps objects off a rectangle (centre and yaw in the spawner's frame) that is no object of
+    /// the spawner's: a fixture standing in the boundary. It counts for the overlap test only,
+    /// not for `min_distance`.
+    pub fn keep_clear(&mut self, xy: [f64; 2], yaw: f64, half_extents: [f64; 2]) {
+        self.placed.push(Placed { xy, yaw, footprint: Footprint::Rect(half_extents), boundary: usize::MAX });
+    }
+
     /// Everything placed so far, in order.
     #[cfg(test)]
     pub fn placed(&self) -> &[Placed] {
@@ -419,6 +426,29 @@ mod tests {
         assert!(!disc(0.0, 0.071).overlaps(&rect));
         assert!(disc(0.0, 0.0).overlaps(&disc(0.039, 0.0)));
         assert!(!disc(0.0, 0.0).overlaps(&disc(0.041, 0.0)));
+    }
+
+    #[test]
+    fn nothing_overlaps_a_kept_clear_rectangle_and_it_sets_no_spacing() {
+        let b = Boundary::new([-0.25, -0.25], [0.25, 0.25]);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let (mut near, mut total) = (0, 0);
+        for _ in 0..200 {
+            let mut s = Spawner::new(&[b]);
+            s.keep_clear([0.05, -0.02], 0.7, [0.12, 0.04]);
+            for _ in 0..6 {
+                s.sample(&mut rng, BLOCK, FULL_TURN, 0.0).unwrap();
+            }
+            let p = s.placed();
+            for q in &p[1..] {
+                total += 1;
+                assert!(!polygons_overlap(&corners(q), &corners(&p[0])), "{q:?} on the kept-clear rectangle");
+                // Closer than a spacing of 0.1 would allow: the rectangle sets none.
+                near += usize::from(dist(q.xy, p[0].xy) < 0.1);
+            }
+        }
+        assert_eq!(total, 1200);
+        assert!(near > 20, "only {near} blocks within 0.1 of the rectangle's centre");
     }
 
     #[test]
