@@ -327,3 +327,78 @@ fn evaluation_demo_recording_and_run_demo_agree() {
 fn task_script_len(task: &Arc<dyn Task>, seed: u64, variation: usize) -> usize {
     harness::task::instantiate(task.as_ref(), seed, variation).unwrap().demo.len()
 }
+
+/// A 20 x 20 cm post, 0.8 m tall, anywhere in the workspace: taller than the gripper stands at
+/// home. With `reach_into`, the one scripted keyframe puts the tool centre inside the post's
+/// top, a move that may not touch task objects.
+struct Post {
+    reach_into: bool,
+    goals_clear: bool,
+}
+
+const POST_HALF: [f64; 3] = [0.1, 0.1, 0.4];
+
+impl Task for Post {
+    fn name(&self) -> &'static str {
+        "post"
+    }
+    fn description(&self) -> &'static str {
+        "a post"
+    }
+    fn footprint(&self) -> ([f64; 2], [f64; 2]) {
+        ([-POST_HALF[0], -POST_HALF[1]], [POST_HALF[0], POST_HALF[1]])
+    }
+    fn build(&self, scene: &mut SceneBuilder, t: &DPose3, _: usize, _: &mut ChaCha8Rng) -> Result<Scene, TaskError> {
+        let centre = *t * DVec3::new(0.0, 0.0, POST_HALF[2]);
+        let mut post = ObjectSpec::cuboid(
+            "post",
+            DVec3::from_array(POST_HALF),
+            DPose3::from_parts(centre, t.rotation),
+            1.0,
+            [0.5, 0.5, 0.5, 1.0],
+        );
+        post.kind = BodyKind::Fixed;
+        post.graspable = false;
+        scene.add_object(post);
+        let inside = DPose3::from_parts(*t * DVec3::new(0.0, 0.0, 0.3), harness::robot::top_down(0.0));
+        let demo = if self.reach_into {
+            vec![DemoStep::new("into the post", Keyframe::planned(inside, 1.0, false))]
+        } else {
+            vec![]
+        };
+        Ok(Scene { checks: vec![], demo, descriptions: vec!["stand".into()] })
+    }
+    fn demo_goals_clear_of_objects(&self) -> bool {
+        self.goals_clear
+    }
+}
+
+#[test]
+fn a_scene_built_into_the_arm_at_home_is_sampled_again() {
+    let task = Post { reach_into: false, goals_clear: false };
+    let mut resampled = 0;
+    for seed in 0..40 {
+        let inst = harness::task::instantiate(&task, seed, 0).unwrap();
+        let home = inst.world.robot.home.clone();
+        assert_eq!(inst.world.collision_at(&home, false), None, "seed {seed}: the arm at home is in the post");
+        resampled += usize::from(inst.resamples > 0);
+    }
+    // The post covers the gripper's place at home in about a fifth of the placements.
+    assert!(resampled >= 3, "only {resampled} of 40 seeds met the post at home");
+}
+
+#[test]
+fn a_keyframe_inside_an_object_is_infeasible_only_for_a_task_that_asks_for_clear_goals() {
+    for seed in 0..3 {
+        let lenient = Post { reach_into: true, goals_clear: false };
+        assert!(harness::task::instantiate(&lenient, seed, 0).is_ok(), "RLBench's check ignores the post");
+        let strict = Post { reach_into: true, goals_clear: true };
+        match harness::task::instantiate(&strict, seed, 0) {
+            Err(TaskError::Infeasible { last, .. }) => {
+                assert!(last.contains("into the post: no arm configuration clear of the task's objects"), "{last}")
+            }
+            Err(e) => panic!("seed {seed}: {e}"),
+            Ok(_) => panic!("seed {seed}: a keyframe inside the post was accepted"),
+        }
+    }
+}

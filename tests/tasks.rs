@@ -585,14 +585,30 @@ task_tests! {
     const NAMES: [&str; 9] =
         ["crackers", "chocolate_jello", "strawberry_jello", "soup", "tuna", "spam", "coffee", "mustard", "sugar"];
     #[test]
-    fn letting_go_before_the_cupboard_fails() {
-        // Released 10 cm further out than where the insertion starts, the crackers fall to
-        // the table in front of the cupboard.
+    fn letting_go_where_the_insertion_starts_fails() {
+        // The crackers' far end is then 4 cm inside the opening, over the shelf's front edge.
         super::edited_demo_fails_its_check("put_groceries_in_cupboard", "the crackers on the bottom shelf", &|k| {
             let n = k.len();
-            let (entry, release) = (k[n - 2].pose.translation, k[n - 1].pose.translation);
-            k[n - 1].pose.translation = entry + (entry - release).normalize() * 0.10;
+            k[n - 1].pose = k[n - 2].pose;
         });
+    }
+    #[test]
+    fn putting_the_crackers_beside_the_cupboard_fails() {
+        // The insertion 30 cm to the side: the crackers go down on the table beside the
+        // cupboard's side wall, 20 cm from its middle.
+        for seed in 0..5 {
+            let t = tasks::by_name("put_groceries_in_cupboard").unwrap();
+            let inst = instantiate(t.as_ref(), seed, 0).unwrap();
+            let side = inst.task_pose.rotation * DVec3::Y * 0.30;
+            let (success, _, why) = super::run("put_groceries_in_cupboard", seed, &|k| {
+                let n = k.len();
+                for kf in &mut k[n - 2..] {
+                    kf.pose.translation += side;
+                }
+            });
+            assert!(!success, "seed {seed} succeeds beside the cupboard:\n{why}");
+            assert!(why.contains("[ ] the crackers on the bottom shelf"), "seed {seed}:\n{why}");
+        }
     }
     #[test]
     fn keeping_hold_of_the_crackers_fails() {
@@ -616,7 +632,7 @@ task_tests! {
                 }
                 // In the cupboard's frame: not on it, nor in the 15 cm before its opening.
                 let local = inst.task_pose.inverse() * *p;
-                let on_it = local.x > -0.15 && local.x < 0.32 && local.y.abs() < 0.25;
+                let on_it = local.x > -0.15 && local.x < 0.32 && local.y.abs() < 0.22;
                 assert!(!on_it, "seed {seed}: the {} at {local:?} in the cupboard's frame", NAMES[i]);
                 for (j, q) in xy.iter().enumerate().take(i) {
                     let d = ((p.x - q.x).powi(2) + (p.y - q.y).powi(2)).sqrt();

@@ -270,6 +270,7 @@ impl World {
             PlanError::StartInvalid => {
                 format!("the start configuration collides: {}", checker.collision(start).unwrap_or_default())
             }
+            PlanError::NoValidGoal if goals.is_empty() => "no goal configuration to plan to".to_string(),
             PlanError::NoValidGoal => {
                 format!(
                     "all {} IK solutions collide (first: {})",
@@ -449,5 +450,12 @@ mod tests {
         let r = world.execute_keyframe(&kf, &mut |_| StepControl::Continue);
         assert_eq!(r.outcome, Outcome::PhysicsInstability);
         assert!(r.detail.contains("block"), "{}", r.detail);
+    }
+
+    #[test]
+    fn planning_to_no_goal_is_an_error_not_a_panic() {
+        let (world, _) = pick_scene(2).unwrap();
+        let r = world.plan_joint(world.arm_q(), &[], false, 0);
+        assert_eq!(r, Err("no goal configuration to plan to".to_string()));
     }
 }

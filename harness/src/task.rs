@@ -112,6 +112,14 @@ pub trait Task: Send + Sync {
     fn max_keyframes(&self) -> usize {
         MAX_KEYFRAMES
     }
+    /// Whether a scene is also resampled when a scripted keyframe that may not touch task
+    /// objects has no arm configuration clear of them. RLBench's scene check (every keyframe
+    /// reachable, collisions ignored) lets such scenes through, and the move there is then
+    /// planned ignoring task objects: the arm sweeps through them. A cluttered task opts in,
+    /// as RLBench's demo collection discards a scene whose demo fails.
+    fn demo_goals_clear_of_objects(&self) -> bool {
+        false
+    }
 }
 
 /// A built episode: the world, the checks, the demo, and how it was sampled.
@@ -173,8 +181,9 @@ fn mix(seed: u64, k: u64) -> u64 {
 pub const MAX_RESAMPLES: usize = 40;
 
 /// Builds the episode of `variation` for `seed`: samples the task pose and the task's
-/// randomization, resampling (deterministically) until every scripted keyframe is inside the
-/// workspace and has a plan, then lets objects settle for 10 steps.
+/// randomization, resampling (deterministically) until the robot at home touches nothing and
+/// every scripted keyframe is inside the workspace and has a plan, then lets objects settle
+/// for 10 steps.
 pub fn instantiate(task: &dyn Task, seed: u64, variation: usize) -> Result<TaskInstance, TaskError> {
     instantiate_with(task, seed, variation, &crate::world::WorldConfig::default())
 }
@@ -218,7 +227,13 @@ pub fn instantiate_with(
             Err(e) => return Err(e),
         };
         let mut world = builder.finish();
-        match infeasible_step(&world, &demo) {
+        // The episode starts with the arm at home: a scene built into it (a tall fixture where
+        // the wrist is) would start in collision, and every plan from there is exempt from it.
+        if let Some(why) = world.collision_at(&world.robot.home, false) {
+            last = format!("the robot at home touches the scene: {why}");
+            continue;
+        }
+        match infeasible_step(&world, &demo, task.demo_goals_clear_of_objects()) {
             Some(why) => {
                 last = why;
                 continue;
@@ -250,11 +265,19 @@ pub fn instantiate_with(
 
 /// The first scripted keyframe that cannot be reached, as RLBench checks its waypoints: in
 /// order from the home configuration, each one must lie inside the workspace and have a path,
-/// collisions with task objects ignored (the table and the robot itself never are).
-fn infeasible_step(world: &World, demo: &[DemoStep]) -> Option<String> {
+/// collisions with task objects ignored (the table and the robot itself never are). With
+/// `goals_clear`, a keyframe that may not touch task objects also needs an arm configuration
+/// clear of them in the scene as built.
+fn infeasible_step(world: &World, demo: &[DemoStep], goals_clear: bool) -> Option<String> {
     let mut q = world.robot.home.clone();
     for (i, step) in demo.iter().enumerate() {
         let kf = &step.keyframe;
+        if goals_clear
+            && !kf.ignore_collisions
+            && world.robot.ik(&kf.pose, &q).iter().all(|g| world.collision_at(g, false).is_some())
+        {
+            return Some(format!("{}: no arm configuration clear of the task's objects", step.name));
+        }
         match world.plan_from(&q, &kf.pose, kf.motion, true, i as u64) {
             Ok(plan) => q = plan.path.last().cloned().unwrap_or(q),
             Err(e) => return Some(format!("{}: {e:?}", step.name)),

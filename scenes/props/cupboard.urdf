@@ -4,35 +4,36 @@
   retrievable, so every dimension here is estimated). Its origin lies on the table at the middle
   of the open front's lower edge, x pointing into the cupboard, z up. Static.
 
-  0.30 m deep, 0.46 m wide, 0.715 m tall, boards 15 mm thick, no doors. A solid plinth carries
-  the bottom shelf, whose upper face is 0.22 m above the table; the bottom compartment is 0.30 m
-  tall (to the middle shelf's underside at 0.52 m) and its inside 0.43 m wide and 0.285 m deep.
-  The spec's estimates (shelves at 0.3 and 0.5 m, 0.65 m tall) leave 0.2 m between the shelves,
-  less than the crackers box's 0.21 m standing: the bottom compartment is made tall enough for
-  the tallest grocery standing plus the gripper's height above its grasp, and the plinth lower,
-  keeping the total height near the spec's. The plinth also keeps groceries from lying under
-  the cupboard.
+  0.30 m deep, 0.40 m wide, 0.50 m tall, boards 15 mm thick, no doors. The bottom shelf is a
+  20 mm floor board; the bottom compartment above it is 0.25 m tall (to the middle shelf's
+  underside at 0.27 m), 0.37 m wide and 0.285 m deep inside; the upper one is 0.20 m tall.
+  The spec's estimates (shelves at 0.3 and 0.5 m, 0.65 m tall) are RLBench's scale for the
+  Panda, whose home pose holds the gripper about 0.72 m above the table. The UR5's home pose
+  holds the pads' lower ends 0.528 m above it, so a cupboard taller than that would stand in
+  the arm wherever it is placed under it. The height is kept below that, and the bottom
+  compartment kept tall enough for the tallest grocery standing (the crackers, 0.21 m) with
+  3 cm to spare.
 -->
 <robot name="cupboard">
   <material name="white"><color rgba="0.92 0.91 0.88 1"/></material>
   <material name="shelf"><color rgba="0.82 0.80 0.76 1"/></material>
   <link name="cupboard">
-    <!-- plinth; its top is the bottom shelf -->
-    <visual><origin xyz="0.15 0 0.11"/><geometry><box size="0.30 0.46 0.22"/></geometry><material name="shelf"/></visual>
-    <collision><origin xyz="0.15 0 0.11"/><geometry><box size="0.30 0.46 0.22"/></geometry></collision>
+    <!-- floor board: the bottom shelf -->
+    <visual><origin xyz="0.15 0 0.01"/><geometry><box size="0.30 0.40 0.02"/></geometry><material name="shelf"/></visual>
+    <collision><origin xyz="0.15 0 0.01"/><geometry><box size="0.30 0.40 0.02"/></geometry></collision>
     <!-- back panel -->
-    <visual><origin xyz="0.2925 0 0.4675"/><geometry><box size="0.015 0.46 0.495"/></geometry><material name="white"/></visual>
-    <collision><origin xyz="0.2925 0 0.4675"/><geometry><box size="0.015 0.46 0.495"/></geometry></collision>
+    <visual><origin xyz="0.2925 0 0.26"/><geometry><box size="0.015 0.40 0.48"/></geometry><material name="white"/></visual>
+    <collision><origin xyz="0.2925 0 0.26"/><geometry><box size="0.015 0.40 0.48"/></geometry></collision>
     <!-- sides -->
-    <visual><origin xyz="0.1425 0.2225 0.4675"/><geometry><box size="0.285 0.015 0.495"/></geometry><material name="white"/></visual>
-    <collision><origin xyz="0.1425 0.2225 0.4675"/><geometry><box size="0.285 0.015 0.495"/></geometry></collision>
-    <visual><origin xyz="0.1425 -0.2225 0.4675"/><geometry><box size="0.285 0.015 0.495"/></geometry><material name="white"/></visual>
-    <collision><origin xyz="0.1425 -0.2225 0.4675"/><geometry><box size="0.285 0.015 0.495"/></geometry></collision>
+    <visual><origin xyz="0.1425 0.1925 0.26"/><geometry><box size="0.285 0.015 0.48"/></geometry><material name="white"/></visual>
+    <collision><origin xyz="0.1425 0.1925 0.26"/><geometry><box size="0.285 0.015 0.48"/></geometry></collision>
+    <visual><origin xyz="0.1425 -0.1925 0.26"/><geometry><box size="0.285 0.015 0.48"/></geometry><material name="white"/></visual>
+    <collision><origin xyz="0.1425 -0.1925 0.26"/><geometry><box size="0.285 0.015 0.48"/></geometry></collision>
     <!-- middle shelf -->
-    <visual><origin xyz="0.1425 0 0.5275"/><geometry><box size="0.285 0.43 0.015"/></geometry><material name="shelf"/></visual>
-    <collision><origin xyz="0.1425 0 0.5275"/><geometry><box size="0.285 0.43 0.015"/></geometry></collision>
+    <visual><origin xyz="0.1425 0 0.2775"/><geometry><box size="0.285 0.37 0.015"/></geometry><material name="shelf"/></visual>
+    <collision><origin xyz="0.1425 0 0.2775"/><geometry><box size="0.285 0.37 0.015"/></geometry></collision>
     <!-- top board -->
-    <visual><origin xyz="0.15 0 0.7075"/><geometry><box size="0.30 0.46 0.015"/></geometry><material name="white"/></visual>
-    <collision><origin xyz="0.15 0 0.7075"/><geometry><box size="0.30 0.46 0.015"/></geometry></collision>
+    <visual><origin xyz="0.15 0 0.4925"/><geometry><box size="0.30 0.40 0.015"/></geometry><material name="white"/></visual>
+    <collision><origin xyz="0.15 0 0.4925"/><geometry><box size="0.30 0.40 0.015"/></geometry></collision>
   </link>
 </robot>

@@ -16,15 +16,25 @@
 //! cupboard's model, or in the way of every insertion.
 //!
 //! **Success.** The named grocery overlaps the box on the bottom shelf (RLBench's `success`
-//! sensor: here the whole compartment's inside, 0.10 m up from the shelf), and the gripper holds
-//! nothing.
+//! sensor: here the compartment's inside from 5 cm behind the opening, 0.10 m up from the
+//! shelf), and the gripper holds nothing.
 //!
 //! Of a grocery's approach directions (a box's two narrow ends; for a can, directions within
 //! 60 degrees of pointing away from the robot's base, nearest first), the demo takes the first
-//! whose gripper corridor, 22 cm long and 13 cm wide, is clear of the other groceries and of the
-//! cupboard. A scene where none is clear is sampled again, as RLBench's demo collection retries
-//! a scene whose demo fails. The groceries' sizes are nominal YCB sizes (the spec's estimates),
-//! except two cans narrowed to 75 mm so the 2F-85's 85 mm opening passes them.
+//! whose gripper corridor, 19 cm long and 13 cm wide, is clear of the other groceries and of the
+//! cupboard. A scene where none is clear, where the named grocery stands behind the cupboard as
+//! seen from the robot's base, or where a scripted move that may not touch task objects has no
+//! arm configuration clear of them (`Task::demo_goals_clear_of_objects`), is sampled again, as
+//! RLBench's demo collection retries a scene whose demo fails. Without these, RLBench's scene
+//! check (reachability, collisions ignored) let scenes through in which the move before the
+//! grocery was planned ignoring task objects and knocked groceries over.
+//!
+//! The cupboard (`scenes/props/cupboard.urdf`) is 0.50 m tall, lower than the spec's estimate
+//! of RLBench's: the UR5 holds its gripper 0.53 m above the table at home, and a taller
+//! cupboard placed under it would start the episode inside the arm. Its bottom shelf is a 2 cm
+//! floor board under a 0.25 m compartment. The groceries' sizes are nominal YCB sizes (the
+//! spec's estimates), except two cans narrowed to 75 mm so that the 2F-85's 85 mm opening
+//! passes them.
 
 use crate::frames::gripper_rotation;
 use crate::sampling::{Boundary, Footprint, Placed, Spawner, FULL_TURN};
@@ -89,11 +99,14 @@ const GROCERIES: [Grocery; 9] = [
 /// the cupboard. Outer depth and half width; the bottom compartment's inside (depth, half
 /// width, the shelf's upper face, height).
 const CUPBOARD_DEPTH: f64 = 0.30;
-const CUPBOARD_HALF_WIDTH: f64 = 0.23;
+const CUPBOARD_HALF_WIDTH: f64 = 0.20;
 const INSIDE_DEPTH: f64 = 0.285;
-const INSIDE_HALF_WIDTH: f64 = 0.215;
-const SHELF_TOP: f64 = 0.22;
+const INSIDE_HALF_WIDTH: f64 = 0.185;
+const SHELF_TOP: f64 = 0.02;
 const SUCCESS_HEIGHT: f64 = 0.10;
+/// The success box starts this far behind the opening: a grocery let go at the opening, its
+/// end a few centimetres in, is not on the shelf.
+const SUCCESS_BEHIND_FRONT: f64 = 0.05;
 /// RLBench's spacing of the groceries.
 const SPACING: f64 = 0.10;
 /// The strip before the opening, and the margin around the cupboard, kept free of groceries.
@@ -122,9 +135,11 @@ const RELEASE_ABOVE_SHELF: f64 = 0.01;
 const INSERTION: f64 = 0.16;
 /// The gripper's corridor along an approach: from this far behind the tool centre to this far
 /// ahead of it, this wide either side (the open fingers' outer faces are 6.25 cm out).
-const CORRIDOR_BEHIND: f64 = 0.20;
+const CORRIDOR_BEHIND: f64 = 0.17;
 const CORRIDOR_AHEAD: f64 = 0.02;
 const CORRIDOR_HALF_WIDTH: f64 = 0.065;
+/// Half the width of the strip the arm reaches over (the forearm's radius, about).
+const REACH_HALF_WIDTH: f64 = 0.04;
 /// A can's approach directions: turned from pointing away from the robot by these steps.
 const CAN_APPROACH_STEP_DEG: f64 = 15.0;
 const CAN_APPROACH_STEPS: i32 = 4;
@@ -197,6 +212,20 @@ fn corridor(tcp: [f64; 2], yaw: f64) -> Placed {
     }
 }
 
+/// The strip over which the arm reaches from its base to a grocery. Where it crosses the
+/// cupboard, the grocery stands behind it, and every arm configuration grasping it passes
+/// through the cupboard (the scene check, which ignores task objects as RLBench's does, lets
+/// such a scene through, and the arm then sweeps through the groceries).
+fn reach(base: &[f64; 2], to: &[f64; 2]) -> Placed {
+    let (dx, dy) = (to[0] - base[0], to[1] - base[1]);
+    Placed {
+        xy: [(base[0] + to[0]) / 2.0, (base[1] + to[1]) / 2.0],
+        yaw: dy.atan2(dx),
+        footprint: Footprint::Rect([(dx * dx + dy * dy).sqrt() / 2.0, REACH_HALF_WIDTH]),
+        boundary: 0,
+    }
+}
+
 /// The tool rotation approaching along the yaw `a`, tilted down, the pads closing horizontally.
 fn approach_rotation(a: f64) -> DQuat {
     let tilt = TILT_DEG.to_radians();
@@ -245,6 +274,12 @@ impl Task for PutGroceriesInCupboard {
 
     fn variation_count(&self) -> usize {
         GROCERIES.len()
+    }
+
+    /// Nine groceries 10 cm apart leave many scenes where the arm cannot stand before the named
+    /// one without touching a neighbour or the cupboard.
+    fn demo_goals_clear_of_objects(&self) -> bool {
+        true
     }
 
     fn build(
@@ -299,6 +334,14 @@ impl Task for PutGroceriesInCupboard {
             places.iter().enumerate().filter(|&(i, _)| i != variation).map(|(_, p)| *p).chain([cupboard]).collect();
         let base = harness::robot::default_base_pose().translation;
         let outward = (at.xy[1] - base.y).atan2(at.xy[0] - base.x);
+        if reach(&[base.x, base.y], &at.xy).overlaps(&cupboard) {
+            return Err(TaskError::Infeasible {
+                task: self.name().into(),
+                seed: 0,
+                attempts: 1,
+                last: format!("the {} stands behind the cupboard", target.name),
+            });
+        }
         let (approach, tcp_xy) = target
             .body
             .approaches(&at, outward)
@@ -323,9 +366,14 @@ impl Task for PutGroceriesInCupboard {
         let pose = |p: DVec3, r: DQuat| DPose3::from_parts(p, r);
         let name = target.name;
 
+        let depth = INSIDE_DEPTH - SUCCESS_BEHIND_FRONT;
         let on_shelf = Region::world_box(
-            *t * DPose3::from_translation(DVec3::new(INSIDE_DEPTH / 2.0, 0.0, SHELF_TOP + SUCCESS_HEIGHT / 2.0)),
-            DVec3::new(INSIDE_DEPTH / 2.0, INSIDE_HALF_WIDTH, SUCCESS_HEIGHT / 2.0),
+            *t * DPose3::from_translation(DVec3::new(
+                SUCCESS_BEHIND_FRONT + depth / 2.0,
+                0.0,
+                SHELF_TOP + SUCCESS_HEIGHT / 2.0,
+            )),
+            DVec3::new(depth / 2.0, INSIDE_HALF_WIDTH, SUCCESS_HEIGHT / 2.0),
         );
         Ok(Scene {
             descriptions: vec![
@@ -366,11 +414,11 @@ mod tests {
     /// fit under the middle shelf with room for the gripper above it.
     #[test]
     fn every_grocery_fits_the_bottom_compartment_and_the_open_gripper() {
-        const COMPARTMENT: f64 = 0.30;
+        const COMPARTMENT: f64 = 0.25;
         const OPEN_WIDTH: f64 = 0.085;
         for g in &GROCERIES {
             let top = RELEASE_ABOVE_SHELF + g.body.height();
-            assert!(top < COMPARTMENT - 0.05, "the {} reaches {top} of the compartment's {COMPARTMENT}", g.name);
+            assert!(top < COMPARTMENT - 0.02, "the {} reaches {top} of the compartment's {COMPARTMENT}", g.name);
             let across = match g.body {
                 Body::Box(s) => s[1],
                 Body::Can { radius, .. } => 2.0 * radius,
@@ -417,11 +465,25 @@ mod tests {
     fn the_corridor_reaches_behind_the_tool_centre_and_a_little_ahead() {
         let c = corridor([0.0, 0.0], 0.0);
         let probe = |x: f64, y: f64| Placed { xy: [x, y], yaw: 0.0, footprint: Footprint::Disc(0.001), boundary: 0 };
-        assert!(c.overlaps(&probe(-0.19, 0.06)));
+        assert!(c.overlaps(&probe(-0.16, 0.06)));
         assert!(c.overlaps(&probe(0.015, -0.06)));
         assert!(!c.overlaps(&probe(0.03, 0.0)), "more than 2 cm ahead");
-        assert!(!c.overlaps(&probe(-0.21, 0.0)), "more than 20 cm behind");
+        assert!(!c.overlaps(&probe(-0.18, 0.0)), "more than 17 cm behind");
         assert!(!c.overlaps(&probe(-0.1, 0.07)), "beside the fingers");
+    }
+
+    #[test]
+    fn a_grocery_behind_the_cupboard_seen_from_the_base_is_out_of_reach() {
+        // The cupboard 0.3 m in front of the base, square to it.
+        let cupboard = Placed { xy: [0.2, 0.0], yaw: 0.0, footprint: Footprint::Rect([0.15, 0.2]), boundary: 0 };
+        let base = [-0.28, 0.0];
+        assert!(reach(&base, &[0.5, 0.1]).overlaps(&cupboard), "straight behind it");
+        assert!(reach(&base, &[0.5, 0.45]).overlaps(&cupboard), "behind its corner");
+        assert!(!reach(&base, &[0.3, 0.5]).overlaps(&cupboard), "beside it");
+        assert!(!reach(&base, &[0.0, -0.1]).overlaps(&cupboard), "in front of it");
+        // The strip has the forearm's width: a line passing 1.7 cm outside the corner is
+        // blocked.
+        assert!(reach(&base, &[0.5, 0.52]).overlaps(&cupboard));
     }
 
     #[test]
