@@ -647,6 +647,50 @@ task_tests! {
     }
 }
 
+task_tests! {
+    stack_cups,
+    "stack_cups",
+    use harness::task::instantiate;
+    /// The keyframes `range` (a cup's carry over the base cup and its release) moved 12 cm
+    /// along x.
+    fn moved_aside(k: &mut Vec<harness::Keyframe>, range: std::ops::Range<usize>) {
+        for kf in &mut k[range] {
+            kf.pose.translation.x += 0.12;
+        }
+    }
+    #[test]
+    fn letting_the_first_cup_go_beside_the_base_cup_fails() {
+        super::edited_demo_fails_its_check("stack_cups", "the first cup in the red cup", &|k| moved_aside(k, 3..5));
+    }
+    #[test]
+    fn letting_the_second_cup_go_beside_the_base_cup_fails() {
+        super::edited_demo_fails_its_check("stack_cups", "the second cup in the red cup", &|k| moved_aside(k, 8..10));
+    }
+    #[test]
+    fn keeping_hold_of_the_second_cup_fails() {
+        // Held 3 cm above its nest, the cup already overlaps the sensor: only the gripper's
+        // hold fails the task.
+        super::edited_demo_fails_its_check("stack_cups", "nothing grasped", &|k| {
+            k.last_mut().unwrap().gripper_open = 0.0;
+        });
+    }
+    #[test]
+    fn the_other_cups_never_take_the_base_colour_and_are_drawn_apart() {
+        let t = tasks::by_name("stack_cups").unwrap();
+        let mut equal = 0;
+        for seed in 0..100 {
+            let inst = instantiate(t.as_ref(), seed, 0).unwrap();
+            let rgba = |name: &str| inst.world.objects().iter().find(|o| o.name == name).unwrap().rgba;
+            assert_eq!(rgba("cup2"), [1.0, 0.0, 0.0, 1.0], "seed {seed}: the base cup is red");
+            assert_ne!(rgba("cup1"), rgba("cup2"), "seed {seed}");
+            assert_ne!(rgba("cup3"), rgba("cup2"), "seed {seed}");
+            equal += usize::from(rgba("cup1") == rgba("cup3"));
+        }
+        // Two independent draws from 19 colours agree about one time in 19.
+        assert!((1..=15).contains(&equal), "the other two cups share a colour in {equal} of 100 seeds");
+    }
+}
+
 /// The last two keyframes (over the fixture, and down and let go) turned 45 degrees about the
 /// tool axis, and the release 2 cm higher: a square part then meets its square hole or peg
 /// corner first.
@@ -687,6 +731,7 @@ fn every_task_is_listed_with_a_description() {
         "light_bulb_in",
         "place_shape_in_shape_sorter",
         "put_groceries_in_cupboard",
+        "stack_cups",
     ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }

@@ -113,6 +113,11 @@ fn every_variation_of_put_groceries_in_cupboard() {
 }
 
 #[test]
+fn every_variation_of_stack_cups() {
+    every_variation_succeeds("stack_cups", 20, 20);
+}
+
+#[test]
 fn an_unknown_variation_is_refused() {
     let t = tasks::by_name("open_drawer").unwrap();
     let e = harness::task::instantiate(t.as_ref(), 0, 3).err().unwrap().to_string();

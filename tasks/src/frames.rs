@@ -1,5 +1,6 @@
 //! Gripper poses and object poses given in a task frame T, as the spec gives them.
 
+use harness::execute::{Keyframe, Motion};
 use harness::math::{DMat3, DPose3, DQuat, DVec3};
 
 /// How far the 2F-85 pads reach below the tool centre along the approach (their lower ends).
@@ -28,4 +29,12 @@ pub fn top_down(yaw: f64) -> DQuat {
 /// A gripper pose at `p` in T with the given rotation in T.
 pub fn grip(t: &DPose3, p: [f64; 3], rotation: DQuat) -> DPose3 {
     in_t(t, p, rotation)
+}
+
+/// A straight line, collision-checked, else a plan (PyRep's `get_path`, as a policy's action
+/// moves), for a scripted move that usually is a straight line but in some scenes starts near
+/// one of the arm's singular configurations, where the line cannot be followed although a plan
+/// exists.
+pub fn straight_else_planned(pose: DPose3, gripper_open: f64) -> Keyframe {
+    Keyframe { pose, gripper_open, ignore_collisions: false, motion: Motion::LinearOrPlanned }
 }

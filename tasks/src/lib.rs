@@ -20,6 +20,7 @@ pub mod put_money_in_safe;
 pub mod reach_and_drag;
 pub mod slide_block_to_color_target;
 pub mod stack_blocks;
+pub mod stack_cups;
 pub mod turn_tap;
 
 use harness::task::{Task, TaskError};
@@ -43,6 +44,7 @@ pub fn all() -> Vec<Arc<dyn Task>> {
         Arc::new(light_bulb_in::LightBulbIn),
         Arc::new(place_shape_in_shape_sorter::PlaceShapeInShapeSorter),
         Arc::new(put_groceries_in_cupboard::PutGroceriesInCupboard),
+        Arc::new(stack_cups::StackCups),
     ]
 }
 

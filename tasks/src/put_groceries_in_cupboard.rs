@@ -36,10 +36,10 @@
 //! spec's estimates), except two cans narrowed to 75 mm so that the 2F-85's 85 mm opening
 //! passes them.
 
-use crate::frames::gripper_rotation;
+use crate::frames::{gripper_rotation, straight_else_planned};
 use crate::sampling::{Boundary, Footprint, Placed, Spawner, FULL_TURN};
 use harness::conditions::{Check, Condition, Region};
-use harness::execute::{Keyframe, Motion};
+use harness::execute::Keyframe;
 use harness::geometry::Geometry;
 use harness::math::{DPose3, DQuat, DVec3};
 use harness::props::PropModel;
@@ -233,14 +233,6 @@ fn approach_rotation(a: f64) -> DQuat {
         DVec3::new(a.cos() * tilt.cos(), a.sin() * tilt.cos(), -tilt.sin()),
         DVec3::new(-a.sin(), a.cos(), 0.0),
     )
-}
-
-/// A straight line, collision-checked, else a plan (PyRep's `get_path`, as a policy's action
-/// moves): the grasp, the lift and the insertion start near the arm's singular
-/// configurations in some scenes, where the straight line cannot be followed although a plan
-/// exists.
-fn straight_else_planned(pose: DPose3, gripper_open: f64) -> Keyframe {
-    Keyframe { pose, gripper_open, ignore_collisions: false, motion: Motion::LinearOrPlanned }
 }
 
 fn yaw_of(pose: &DPose3) -> f64 {
