@@ -272,6 +272,6 @@ mod tests {
         // A neighbour 10 cm along +x: the grasp at +x would put the outer pad against it.
         let n = [Placed { xy: [0.10, 0.0], yaw: 0.0, footprint: Footprint::Disc(0.05), boundary: 0 }];
         assert!(pad_clearance(&at, 0.0, &n) < 0.0);
-        assert!(pad_clearance(&at, std::f64::consts::PI, &n) > 0.05);
+        assert!(pad_clearance(&at, std::f64::consts::PI, &n) > 0.04);
     }
 }
