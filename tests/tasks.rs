@@ -691,6 +691,58 @@ task_tests! {
     }
 }
 
+task_tests! {
+    sweep_to_dustpan_of_size,
+    "sweep_to_dustpan_of_size",
+    #[test]
+    fn stopping_the_sweep_halfway_fails() {
+        super::edited_demo_fails_its_check("sweep_to_dustpan_of_size", "dirt 0 in the tall dustpan", &|k| {
+            let n = k.len();
+            let (from, to) = (k[n - 2].pose.translation, k[n - 1].pose.translation);
+            k[n - 1].pose.translation = (from + to) / 2.0;
+        });
+    }
+    #[test]
+    fn sweeping_with_the_head_2cm_up_passes_over_the_dirt() {
+        super::edited_demo_fails_its_check("sweep_to_dustpan_of_size", "dirt 4 in the tall dustpan", &|k| {
+            let n = k.len();
+            for kf in &mut k[n - 2..] {
+                kf.pose.translation.z += 0.02;
+            }
+        });
+    }
+    #[test]
+    fn a_head_beside_part_of_the_dirt_sweeps_only_that_part() {
+        // The head moved 14.1 cm along the task's x: its end at x = 0.035 covers the two bits
+        // at x = 0.05 (dirt 0 and 3) and misses the three at x = 0.025 and 0. Seeds whose moved
+        // sweep the arm cannot reach are left out.
+        let mut tried = 0;
+        for seed in 0..20 {
+            let t = tasks::by_name("sweep_to_dustpan_of_size").unwrap();
+            let inst = harness::task::instantiate(t.as_ref(), seed, 0).unwrap();
+            let along = inst.task_pose.rotation * harness::math::DVec3::X * 0.141;
+            let (success, _, why) = super::run("sweep_to_dustpan_of_size", seed, &|k| {
+                let n = k.len();
+                for kf in &mut k[n - 2..] {
+                    kf.pose.translation += along;
+                }
+            });
+            if why.contains("NoIk") || why.contains("PlannerFailure") || why.contains("OutsideWorkspace") {
+                continue;
+            }
+            tried += 1;
+            assert!(!success, "seed {seed}:\n{why}");
+            for missed in [1, 2, 4] {
+                assert!(why.contains(&format!("[ ] dirt {missed} in the tall dustpan")), "seed {seed}:\n{why}");
+            }
+            for swept in [0, 3] {
+                assert!(why.contains(&format!("[x] dirt {swept} in the tall dustpan")), "seed {seed}:\n{why}");
+            }
+        }
+        assert!(tried >= 5, "only {tried} of 20 seeds could make the moved sweep");
+    }
+}
+
 /// The last two keyframes (over the fixture, and down and let go) turned 45 degrees about the
 /// tool axis, and the release 2 cm higher: a square part then meets its square hole or peg
 /// corner first.
@@ -732,6 +784,7 @@ fn every_task_is_listed_with_a_description() {
         "place_shape_in_shape_sorter",
         "put_groceries_in_cupboard",
         "stack_cups",
+        "sweep_to_dustpan_of_size",
     ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }

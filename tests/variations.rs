@@ -118,6 +118,11 @@ fn every_variation_of_stack_cups() {
 }
 
 #[test]
+fn every_variation_of_sweep_to_dustpan_of_size() {
+    every_variation_succeeds("sweep_to_dustpan_of_size", 2, 2);
+}
+
+#[test]
 fn an_unknown_variation_is_refused() {
     let t = tasks::by_name("open_drawer").unwrap();
     let e = harness::task::instantiate(t.as_ref(), 0, 3).err().unwrap().to_string();

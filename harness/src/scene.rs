@@ -42,6 +42,12 @@ impl SceneBuilder {
         self.world.add_marker(geometry, pose, rgba)
     }
 
+    /// Turns on continuous collision detection for a small or thin dynamic object, so that a
+    /// fast contact cannot pass through it within a step.
+    pub fn enable_ccd(&mut self, object: ObjectId) {
+        self.world.enable_ccd(object)
+    }
+
     /// Puts the arm at `q` at once.
     pub fn set_arm_configuration(&mut self, q: &[f64]) {
         self.world.set_arm_configuration(q)

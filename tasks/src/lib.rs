@@ -21,6 +21,7 @@ pub mod reach_and_drag;
 pub mod slide_block_to_color_target;
 pub mod stack_blocks;
 pub mod stack_cups;
+pub mod sweep_to_dustpan_of_size;
 pub mod turn_tap;
 
 use harness::task::{Task, TaskError};
@@ -45,6 +46,7 @@ pub fn all() -> Vec<Arc<dyn Task>> {
         Arc::new(place_shape_in_shape_sorter::PlaceShapeInShapeSorter),
         Arc::new(put_groceries_in_cupboard::PutGroceriesInCupboard),
         Arc::new(stack_cups::StackCups),
+        Arc::new(sweep_to_dustpan_of_size::SweepToDustpanOfSize),
     ]
 }
 
