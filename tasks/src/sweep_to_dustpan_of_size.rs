@@ -296,16 +296,19 @@ mod tests {
             let ([_, _], [y0, y1]) = pan.success;
             let dirt_y: Vec<f64> = DIRT.iter().map(|d| d[1]).collect();
             let (lo, hi) = dirt_y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &y| (l.min(y), h.max(y)));
+            // Half the leaning head's extent along y: its square section turned 24 degrees.
+            let lean = LEAN_DEG.to_radians();
+            let half_depth = HEAD_HALF[1] * (lean.cos() + lean.sin());
             if to < from {
-                // Swept towards -y: it starts beyond the dirt's +y side, its front face stops
-                // inside the box.
-                assert!(from - HEAD_HALF[1] - 0.02 > hi + DIRT_HALF, "{}", pan.name);
-                let front = to - 0.025;
-                assert!(front > y0 && front - 2.0 * DIRT_HALF > y0, "{}", pan.name);
+                // Swept towards -y: it starts at least 3 mm beyond the dirt's +y side, and
+                // the dirt pushed before its front ends inside the box.
+                assert!(from - half_depth - 0.003 > hi + DIRT_HALF, "{}", pan.name);
+                let front = to - half_depth;
+                assert!(front < y1 && front - 2.0 * DIRT_HALF > y0, "{}", pan.name);
             } else {
-                assert!(from + HEAD_HALF[1] + 0.02 < lo - DIRT_HALF, "{}", pan.name);
-                let front = to + 0.025;
-                assert!(front < y1 && front + 2.0 * DIRT_HALF < y1, "{}", pan.name);
+                assert!(from + half_depth + 0.003 < lo - DIRT_HALF, "{}", pan.name);
+                let front = to + half_depth;
+                assert!(front > y0 && front + 2.0 * DIRT_HALF < y1, "{}", pan.name);
             }
         }
     }
