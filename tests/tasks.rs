@@ -660,11 +660,27 @@ task_tests! {
     }
     #[test]
     fn letting_the_first_cup_go_beside_the_base_cup_fails() {
-        super::edited_demo_fails_its_check("stack_cups", "the first cup in the red cup", &|k| moved_aside(k, 3..5));
+        // Seeds where the moved release lands over the third cup are left out: the first cup
+        // then nests in it, and carrying the third cup in completes the stack.
+        let t = tasks::by_name("stack_cups").unwrap();
+        let mut tried = 0;
+        for seed in 0..10 {
+            let inst = instantiate(t.as_ref(), seed, 0).unwrap();
+            let release = inst.demo[4].keyframe.pose.translation;
+            let third = inst.world.object_pose(inst.world.object_id("cup3").unwrap()).translation;
+            if (release.x + 0.12 - third.x).hypot(release.y - third.y) < 0.15 {
+                continue;
+            }
+            tried += 1;
+            let (success, _, why) = super::run("stack_cups", seed, &|k| moved_aside(k, 3..5));
+            assert!(!success, "seed {seed}:\n{why}");
+            assert!(why.contains("[ ] the first cup in the red cup"), "seed {seed}:\n{why}");
+        }
+        assert!(tried >= 5, "only {tried} seeds tried");
     }
     #[test]
     fn letting_the_second_cup_go_beside_the_base_cup_fails() {
-        super::edited_demo_fails_its_check("stack_cups", "the second cup in the red cup", &|k| moved_aside(k, 8..10));
+        super::edited_demo_fails_its_check("stack_cups", "the second cup in the red cup", &|k| moved_aside(k, 9..11));
     }
     #[test]
     fn keeping_hold_of_the_second_cup_fails() {
@@ -673,6 +689,34 @@ task_tests! {
         super::edited_demo_fails_its_check("stack_cups", "nothing grasped", &|k| {
             k.last_mut().unwrap().gripper_open = 0.0;
         });
+    }
+    #[test]
+    fn the_stacked_cups_stand_upright_one_nest_rise_apart() {
+        use harness::env::{Env, EnvConfig};
+        let t = tasks::by_name("stack_cups").unwrap();
+        let mut env = Env::new(t, EnvConfig { render: false, ..Default::default() });
+        for seed in 0..6 {
+            env.reset(seed, 0).unwrap();
+            for kf in env.episode().unwrap().demo_keyframes() {
+                env.step_keyframe(&kf).unwrap();
+            }
+            let w = env.world().unwrap();
+            let pose = |n: &str| w.object_pose(w.object_id(n).unwrap());
+            let base = pose("cup2");
+            let mut below = 0.0;
+            for (k, name) in ["cup1", "cup3"].iter().enumerate() {
+                let p = pose(name);
+                let local = base.inverse() * p.translation;
+                assert!(local.x.hypot(local.y) < 0.004, "seed {seed}: {name} {:?} off the base cup's axis", local);
+                assert!((p.rotation * harness::math::DVec3::Z).z > 0.999, "seed {seed}: {name} tilted");
+                let rise = local.z - below;
+                assert!(
+                    (rise - tasks::stack_cups::NEST_RISE).abs() < 0.006,
+                    "seed {seed}: {name} {rise:.4} above the cup below it (cup {k})"
+                );
+                below = local.z;
+            }
+        }
     }
     #[test]
     fn the_other_cups_never_take_the_base_colour_and_are_drawn_apart() {

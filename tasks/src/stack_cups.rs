@@ -2,8 +2,9 @@
 //!
 //! **The task.** Three tapered cups stand upright on the table. The robot pinches the rim
 //! wall of one of the other two from above (one pad inside the cup, one outside), lifts it over
-//! the named cup, lets it go 3 cm above where it will nest and it falls in; then the same for
-//! the third cup, into the second. RLBench's 20 variations name the base cup's colour by the
+//! the named cup, lets it go 3 cm above where it will nest and it falls in, and rises out of it;
+//! then the same for the third cup, into the second (11 keyframes; RLBench's demo has 10,
+//! without the rise). RLBench's 20 variations name the base cup's colour by the
 //! colour list (variation v: colour v, 0 red); the other two cups take random other colours,
 //! each drawn on its own (they may be equal).
 //!
@@ -48,9 +49,11 @@ const SLATS: usize = 12;
 /// above the table.
 const SLAT_FOOT: f64 = BOTTOM + 0.001;
 const CUP_MASS: f64 = 0.053;
-/// How much higher a cup nested in another stands than that one: the height over which the
-/// wall's radius grows by one wall thickness.
-pub const NEST_RISE: f64 = WALL * CUP_HEIGHT / (RIM_RADIUS - BOTTOM_RADIUS);
+/// How much higher a cup nested in another stands than that one, measured (4.2 to 4.8 cm over
+/// the test seeds; `tests/tasks.rs` checks it). A smooth cone of this taper and wall would nest
+/// 3.0 cm apart (the height over which its radius grows by one wall thickness); the 12-sided
+/// cups nest higher, the inner cup's slat edges meeting the outer cup's slat faces.
+pub const NEST_RISE: f64 = 0.045;
 const BOUNDARY: Boundary = Boundary::new([-0.21, -0.30], [0.19, 0.30]);
 const SPACING: f64 = 0.05;
 /// RLBench's sensor: radius and height, on the inner bottom.
@@ -66,6 +69,8 @@ const CARRY_BOTTOM: f64 = 0.30;
 /// The cup is let go with its bottom this far above where it will nest: the outer pad, below
 /// the held cup's rim, then stays above the rim of the cup it goes into.
 const RELEASE_ABOVE_NEST: f64 = 0.03;
+/// How far the gripper rises after letting the first cup go.
+const RETREAT: f64 = 0.08;
 /// Rim points the grasp may take, and the open pads' outer faces' reach from the tool centre
 /// (for the clearance to the other cups).
 const GRASP_DIRECTIONS: usize = 8;
@@ -192,6 +197,13 @@ impl Task for StackCups {
             // The cup goes in with its bottom this high once nested: one rise per cup below it.
             let nest = NEST_RISE * (i + 1) as f64;
             let release_z = nest + RELEASE_ABOVE_NEST + grip_z;
+            if i == 1 {
+                // Out of the first cup before moving on: the inner pad is inside its rim, and a
+                // plan from there is exempt from that contact, so it may sweep through the cup.
+                let released = demo.last().map(|s: &DemoStep| s.keyframe.pose).expect("the first cup was let go");
+                let up = DPose3::from_parts(released.translation + t.rotation * DVec3::Z * RETREAT, released.rotation);
+                demo.push(DemoStep::new("up out of the first cup", Keyframe::linear(up, 1.0, true)));
+            }
             demo.extend([
                 DemoStep::new(
                     &format!("above {label}'s rim"),
@@ -258,12 +270,6 @@ mod tests {
         // The inside is open: the bottom disc does not reach the wall's inner face at the rim.
         let Geometry::Cylinder { radius, .. } = parts[0].0 else { panic!("the bottom is a disc") };
         assert!(radius < RIM_RADIUS - WALL);
-    }
-
-    #[test]
-    fn a_nested_cup_rises_by_the_height_over_which_the_wall_grows_one_thickness() {
-        assert!((wall_radius(NEST_RISE) - BOTTOM_RADIUS - WALL).abs() < 1e-12);
-        assert!(NEST_RISE > 0.02 && NEST_RISE < 0.04, "{NEST_RISE}");
     }
 
     #[test]
