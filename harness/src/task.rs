@@ -272,11 +272,12 @@ fn infeasible_step(world: &World, demo: &[DemoStep], goals_clear: bool) -> Optio
     let mut q = world.robot.home.clone();
     for (i, step) in demo.iter().enumerate() {
         let kf = &step.keyframe;
-        if goals_clear
-            && !kf.ignore_collisions
-            && world.robot.ik(&kf.pose, &q).iter().all(|g| world.collision_at(g, false).is_some())
-        {
-            return Some(format!("{}: no arm configuration clear of the task's objects", step.name));
+        if goals_clear && !kf.ignore_collisions {
+            // No IK solution at all is left to the plan below, which says so.
+            let goals = world.robot.ik(&kf.pose, &q);
+            if !goals.is_empty() && goals.iter().all(|g| world.collision_at(g, false).is_some()) {
+                return Some(format!("{}: no arm configuration clear of the task's objects", step.name));
+            }
         }
         match world.plan_from(&q, &kf.pose, kf.motion, true, i as u64) {
             Ok(plan) => q = plan.path.last().cloned().unwrap_or(q),

@@ -393,12 +393,12 @@ impl World {
         &self.statics
     }
 
-    /// A visual-only marker (RLBench's non-collidable target squares): drawn, never touched.
     pub(crate) fn enable_ccd(&mut self, object: ObjectId) {
         let body = self.objects[object].body;
         self.physics.bodies[body].enable_ccd(true);
     }
 
+    /// A visual-only marker (RLBench's non-collidable target squares): drawn, never touched.
     pub(crate) fn add_marker(&mut self, geometry: Geometry, pose: DPose3, rgba: [f32; 4]) {
         self.statics.push(StaticVisual { geometry, pose, rgba });
     }

@@ -38,3 +38,18 @@ pub fn grip(t: &DPose3, p: [f64; 3], rotation: DQuat) -> DPose3 {
 pub fn straight_else_planned(pose: DPose3, gripper_open: f64) -> Keyframe {
     Keyframe { pose, gripper_open, ignore_collisions: false, motion: Motion::LinearOrPlanned }
 }
+
+/// How far the open pads, `reach` either side of `grasp` along the closing direction at yaw
+/// `closing` (in T), stay from the discs (centre, radius) of the objects around: negative
+/// where a pad would land on one.
+pub fn open_pad_clearance(grasp: [f64; 2], closing: f64, reach: f64, discs: &[([f64; 2], f64)]) -> f64 {
+    let (s, c) = closing.sin_cos();
+    let mut room = f64::INFINITY;
+    for side in [-1.0, 1.0] {
+        let pad = [grasp[0] + side * reach * c, grasp[1] + side * reach * s];
+        for (p, r) in discs {
+            room = room.min((pad[0] - p[0]).hypot(pad[1] - p[1]) - r);
+        }
+    }
+    room
+}

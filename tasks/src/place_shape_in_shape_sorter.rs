@@ -27,7 +27,7 @@
 //! (RLBench's model gives the cube 6.6 kg); they are carried attached, so only the fall sees
 //! the mass.
 
-use crate::frames::{grip, top_down, PAD_BELOW_TCP, PAD_HALF_WIDTH};
+use crate::frames::{grip, open_pad_clearance, top_down, PAD_BELOW_TCP, PAD_HALF_WIDTH};
 use crate::outline::{grown, hull, placed, plate_with_holes, y_range_in_strip, Convex, Point};
 use crate::sampling::{Boundary, Footprint, Spawner, FULL_TURN};
 use harness::conditions::{Check, Condition, Region};
@@ -295,15 +295,8 @@ const PAD_DISC: f64 = 0.015;
 /// The room the open pads leave around the other shapes (centre and reach, in T) when they
 /// come down at `grasp` with the closing axis at `closing`: negative where a pad lands on one.
 fn pad_clearance(grasp: Point, closing: f64, others: &[(Point, f64)]) -> f64 {
-    let (s, c) = closing.sin_cos();
-    let mut room = f64::INFINITY;
-    for side in [-1.0, 1.0] {
-        let pad = [grasp[0] + side * OPEN_PAD_REACH * c, grasp[1] + side * OPEN_PAD_REACH * s];
-        for (p, r) in others {
-            room = room.min((pad[0] - p[0]).hypot(pad[1] - p[1]) - r - PAD_DISC);
-        }
-    }
-    room
+    let discs: Vec<(Point, f64)> = others.iter().map(|&(p, r)| (p, r + PAD_DISC)).collect();
+    open_pad_clearance(grasp, closing, OPEN_PAD_REACH, &discs)
 }
 
 /// The sorter: four walls and a lid with every shape's hole.

@@ -37,7 +37,7 @@
 //! passes them.
 
 use crate::frames::{gripper_rotation, straight_else_planned};
-use crate::sampling::{Boundary, Footprint, Placed, Spawner, FULL_TURN};
+use crate::sampling::{resample, Boundary, Footprint, Placed, Spawner, FULL_TURN};
 use harness::conditions::{Check, Condition, Region};
 use harness::execute::Keyframe;
 use harness::geometry::Geometry;
@@ -324,27 +324,17 @@ impl Task for PutGroceriesInCupboard {
         let cupboard = Placed { xy: [centre.x, centre.y], yaw, footprint: Footprint::Rect(half_extents), boundary: 0 };
         let obstacles: Vec<Placed> =
             places.iter().enumerate().filter(|&(i, _)| i != variation).map(|(_, p)| *p).chain([cupboard]).collect();
-        let base = harness::robot::default_base_pose().translation;
+        let base = world.robot.base_pose.translation;
         let outward = (at.xy[1] - base.y).atan2(at.xy[0] - base.x);
         if reach(&[base.x, base.y], &at.xy).overlaps(&cupboard) {
-            return Err(TaskError::Infeasible {
-                task: self.name().into(),
-                seed: 0,
-                attempts: 1,
-                last: format!("the {} stands behind the cupboard", target.name),
-            });
+            return Err(resample(self.name(), format!("the {} stands behind the cupboard", target.name)));
         }
         let (approach, tcp_xy) = target
             .body
             .approaches(&at, outward)
             .into_iter()
             .find(|&(a, tcp)| !obstacles.iter().any(|o| o.overlaps(&corridor(tcp, a))))
-            .ok_or_else(|| TaskError::Infeasible {
-                task: self.name().into(),
-                seed: 0,
-                attempts: 1,
-                last: format!("no approach to the {} clear of the others", target.name),
-            })?;
+            .ok_or_else(|| resample(self.name(), format!("no approach to the {} clear of the others", target.name)))?;
 
         let grasp_rotation = approach_rotation(approach);
         let grasp_at = DVec3::new(tcp_xy[0], tcp_xy[1], TABLE_TOP + target.body.grip_height());

@@ -134,8 +134,14 @@ impl SpawnError {
     /// The scene-level error: the task resamples the whole scene, as RLBench retries
     /// `init_episode` after a `BoundaryError`.
     pub fn infeasible(&self, task: &str, what: &str) -> TaskError {
-        TaskError::Infeasible { task: task.into(), seed: 0, attempts: 1, last: format!("{what}: {self}") }
+        resample(task, format!("{what}: {self}"))
     }
+}
+
+/// The error that has a task's scene sampled again (`task::instantiate` resamples on
+/// `TaskError::Infeasible`, as RLBench retries `init_episode`), with why this one was not kept.
+pub fn resample(task: &str, why: String) -> TaskError {
+    TaskError::Infeasible { task: task.into(), seed: 0, attempts: 1, last: why }
 }
 
 /// Boundaries and what has been placed on them.

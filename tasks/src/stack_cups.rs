@@ -22,7 +22,7 @@
 //! open pads land farthest from the other cups.
 
 use crate::colors;
-use crate::frames::{grip, straight_else_planned, top_down};
+use crate::frames::{grip, open_pad_clearance, straight_else_planned, top_down};
 use crate::sampling::{Boundary, Footprint, Placed, Spawner};
 use harness::conditions::{Check, Condition, Frame, Region, Volume};
 use harness::execute::Keyframe;
@@ -112,16 +112,9 @@ fn cup_parts() -> Vec<(Geometry, DPose3)> {
 /// on the cup at `at`.
 fn pad_clearance(at: &Placed, a: f64, others: &[Placed]) -> f64 {
     let r = wall_radius(CUP_HEIGHT - GRIP_BELOW_RIM);
-    let mut room = f64::INFINITY;
-    for side in [-1.0, 1.0] {
-        let reach = r + side * OPEN_PAD_REACH;
-        let pad = [at.xy[0] + reach * a.cos(), at.xy[1] + reach * a.sin()];
-        for o in others {
-            let d = (pad[0] - o.xy[0]).hypot(pad[1] - o.xy[1]) - (RIM_RADIUS + WALL / 2.0);
-            room = room.min(d);
-        }
-    }
-    room
+    let grasp = [at.xy[0] + r * a.cos(), at.xy[1] + r * a.sin()];
+    let discs: Vec<([f64; 2], f64)> = others.iter().map(|o| (o.xy, RIM_RADIUS + WALL / 2.0)).collect();
+    open_pad_clearance(grasp, a, OPEN_PAD_REACH, &discs)
 }
 
 impl Task for StackCups {
