@@ -787,6 +787,29 @@ task_tests! {
     }
 }
 
+task_tests! {
+    place_cups,
+    "place_cups",
+    #[test]
+    fn letting_go_before_the_spoke_fails() {
+        // The threading and the release moved 9 cm back along the thread: the mug is let go
+        // with its handle beyond the spoke's tip and falls.
+        super::edited_demo_fails_its_check("place_cups", "mug 0 on a spoke", &|k| {
+            let n = k.len();
+            let back = k[n - 3].pose.translation - k[n - 2].pose.translation;
+            for kf in &mut k[n - 2..] {
+                kf.pose.translation += back;
+            }
+        });
+    }
+    #[test]
+    fn keeping_hold_of_the_mug_fails() {
+        super::edited_demo_fails_its_check("place_cups", "nothing grasped", &|k| {
+            k.last_mut().unwrap().gripper_open = 0.0;
+        });
+    }
+}
+
 /// The last two keyframes (over the fixture, and down and let go) turned 45 degrees about the
 /// tool axis, and the release 2 cm higher: a square part then meets its square hole or peg
 /// corner first.
@@ -829,6 +852,7 @@ fn every_task_is_listed_with_a_description() {
         "put_groceries_in_cupboard",
         "stack_cups",
         "sweep_to_dustpan_of_size",
+        "place_cups",
     ] {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }

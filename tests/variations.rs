@@ -123,6 +123,11 @@ fn every_variation_of_sweep_to_dustpan_of_size() {
 }
 
 #[test]
+fn every_variation_of_place_cups() {
+    every_variation_succeeds("place_cups", 3, 3);
+}
+
+#[test]
 fn an_unknown_variation_is_refused() {
     let t = tasks::by_name("open_drawer").unwrap();
     let e = harness::task::instantiate(t.as_ref(), 0, 3).err().unwrap().to_string();

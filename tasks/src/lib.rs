@@ -11,6 +11,7 @@ pub mod insert_onto_square_peg;
 pub mod light_bulb_in;
 pub mod meat_off_grill;
 pub mod open_drawer;
+pub mod place_cups;
 pub mod place_shape_in_shape_sorter;
 pub mod place_wine_at_rack_location;
 pub mod push_buttons;
@@ -47,6 +48,7 @@ pub fn all() -> Vec<Arc<dyn Task>> {
         Arc::new(put_groceries_in_cupboard::PutGroceriesInCupboard),
         Arc::new(stack_cups::StackCups),
         Arc::new(sweep_to_dustpan_of_size::SweepToDustpanOfSize),
+        Arc::new(place_cups::PlaceCups),
     ]
 }
 
