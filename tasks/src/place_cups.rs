@@ -76,7 +76,8 @@ const GRIP_BELOW_RIM: f64 = 0.025;
 const ABOVE_GRIP: f64 = 0.10;
 const LIFT: f64 = 0.15;
 /// Along the spoke (from its middle, outwards): where the hole's middle starts threading, and
-/// where it stops; then the mug is lowered so the top bar comes this close to the spoke.
+/// where it stops; then the mug is moved so that the spoke lies in the hole's upper inner
+/// corner, this far from the top bar and the body, and let go.
 const THREAD_FROM: f64 = 0.085;
 const THREAD_TO: f64 = -0.005;
 const RELEASE_GAP: f64 = 0.004;
@@ -164,27 +165,36 @@ fn tree_parts() -> Vec<(Geometry, DPose3)> {
     parts
 }
 
-/// The mug's pose (in the tree's frame) threaded on spoke `k` with the hole's middle `along`
-/// the spoke from its middle and `drop` below it: M's y along the spoke (`side` +1 or -1: the
-/// body on one side of the spoke or the other), z as near up as that allows.
-fn mug_on_spoke(k: usize, side: f64, along: f64, drop: f64) -> DPose3 {
+/// The mug's centre of mass in M (its parts' volumes weighted alike, as the world spreads a
+/// body's mass).
+fn mug_centre_of_mass() -> DVec3 {
+    let parts = mug_parts();
+    let total: f64 = parts.iter().map(|(g, _)| g.volume()).sum();
+    parts.iter().map(|(g, p)| p.translation * g.volume()).sum::<DVec3>() / total
+}
+
+/// Where the spoke's axis passes through M when the mug hangs: in the hole's upper inner
+/// corner, under the top bar and against the body, RELEASE_GAP clear of both.
+fn hanging_spoke_in_mug() -> DVec3 {
+    let clear = SPOKE_RADIUS + RELEASE_GAP;
+    DVec3::new(MUG_RADIUS + clear, 0.0, HOLE_Z.1 - clear)
+}
+
+/// The mug's pose (in the tree's frame) on spoke `k`, the spoke's axis passing through the M
+/// point `through` at `along` from the spoke's middle. M's y runs along the spoke (`side` +1
+/// or -1: the body on one side of the spoke or the other), and the mug is turned about it so
+/// that its centre of mass hangs straight below where it hangs from the spoke: let go there,
+/// it does not swing.
+fn mug_on_spoke(k: usize, side: f64, along: f64, through: DVec3) -> DPose3 {
     let (middle, axis) = spoke(k);
     let y = axis * side;
     let z = (DVec3::Z - axis * axis.z).normalize();
     let x = y.cross(z);
-    let rotation = DQuat::from_mat3(&DMat3::from_cols(x, y, z));
-    let hole = middle + axis * along - DVec3::Z * drop;
-    DPose3::from_parts(hole - rotation * hole_middle(), rotation)
-}
-
-/// How far the mug is lowered from the threading height so the top bar's underside comes
-/// RELEASE_GAP above the spoke.
-fn release_drop() -> f64 {
-    let tilt = SPOKE_RISE_DEG.to_radians();
-    // Along M's z (tilted by the rise), the top bar's underside is this far above the hole's
-    // middle; the spoke's top is its radius above its axis, measured square to the spoke.
-    let bar_above = (HOLE_Z.1 - HOLE_Z.0) / 2.0;
-    (bar_above - SPOKE_RADIUS - RELEASE_GAP) / tilt.cos()
+    let upright = DQuat::from_mat3(&DMat3::from_cols(x, y, z));
+    let from_mass = hanging_spoke_in_mug() - mug_centre_of_mass();
+    let rotation = upright * DQuat::from_rotation_y(-from_mass.x.atan2(from_mass.z));
+    let on_axis = middle + axis * along;
+    DPose3::from_parts(on_axis - rotation * through, rotation)
 }
 
 /// The tool pose pinching the mug's wall opposite its handle, in M.
@@ -241,7 +251,7 @@ impl Task for PlaceCups {
         world.add_object(ObjectSpec {
             name: "mug3".into(),
             parts: mug_parts(),
-            pose: tree * mug_on_spoke(3, 1.0, THREAD_TO, release_drop() + RELEASE_GAP / 2.0),
+            pose: tree * mug_on_spoke(3, 1.0, THREAD_TO, hanging_spoke_in_mug()),
             kind: BodyKind::Fixed,
             mass: 0.0,
             friction: 0.6,
@@ -291,12 +301,12 @@ impl Task for PlaceCups {
             let lifted = DPose3::from_parts(grasp.translation + DVec3::Z * LIFT, grasp.rotation);
             // Of the two sides, one whose threaded pose the arm can reach.
             let k = SPOKE_ORDER[i];
-            let tool_at = |side: f64, along: f64, drop: f64| tree * mug_on_spoke(k, side, along, drop) * pinch;
+            let tool_at = |side: f64, along: f64, through: DVec3| tree * mug_on_spoke(k, side, along, through) * pinch;
             let home = world.robot.home.clone();
             let side = [1.0, -1.0]
                 .into_iter()
                 .find(|&s| {
-                    [tool_at(s, THREAD_FROM, 0.0), tool_at(s, THREAD_TO, release_drop())]
+                    [tool_at(s, THREAD_FROM, hole_middle()), tool_at(s, THREAD_TO, hanging_spoke_in_mug())]
                         .iter()
                         .all(|p| !world.robot.ik(p, &home).is_empty())
                 })
@@ -320,15 +330,15 @@ impl Task for PlaceCups {
                 DemoStep::new(&format!("lift mug {i}"), straight_else_planned(lifted, 0.0)),
                 DemoStep::new(
                     &format!("mug {i}'s handle before spoke {k}"),
-                    Keyframe::planned(tool_at(side, THREAD_FROM, 0.0), 0.0, false),
+                    Keyframe::planned(tool_at(side, THREAD_FROM, hole_middle()), 0.0, false),
                 ),
                 DemoStep::new(
                     &format!("thread mug {i} onto spoke {k}"),
-                    Keyframe::linear(tool_at(side, THREAD_TO, 0.0), 0.0, true),
+                    Keyframe::linear(tool_at(side, THREAD_TO, hole_middle()), 0.0, true),
                 ),
                 DemoStep::new(
-                    &format!("lower mug {i} onto spoke {k} and let go"),
-                    Keyframe::linear(tool_at(side, THREAD_TO, release_drop()), 1.0, true),
+                    &format!("hang mug {i} on spoke {k} and let go"),
+                    Keyframe::linear(tool_at(side, THREAD_TO, hanging_spoke_in_mug()), 1.0, true),
                 ),
             ]);
         }
@@ -377,28 +387,29 @@ mod tests {
     }
 
     #[test]
-    fn threaded_the_spoke_passes_through_the_hole_clear_of_every_bar() {
+    fn threaded_the_spoke_passes_through_the_hole_and_hangs_the_mug_plumb() {
         let (middle, axis) = spoke(0);
+        let off_axis = |p: DVec3| ((p - middle) - axis * (p - middle).dot(axis)).length();
         for side in [1.0, -1.0] {
-            let pose = mug_on_spoke(0, side, THREAD_TO, 0.0);
+            let pose = mug_on_spoke(0, side, THREAD_TO, hole_middle());
             // The hole's middle on the spoke's axis, and M's y along the spoke.
-            let hole = pose * hole_middle();
-            let off = (hole - middle) - axis * (hole - middle).dot(axis);
-            assert!(off.length() < 1e-9);
+            assert!(off_axis(pose * hole_middle()) < 1e-9);
             assert!(((pose.rotation * DVec3::Y).dot(axis) - side).abs() < 1e-9);
-            // In M, the spoke runs along y through the hole: clear of the bars and the body by
-            // more than its radius.
-            let clear_x = HOLE_OUT / 2.0 - SPOKE_RADIUS;
-            let clear_z = (HOLE_Z.1 - HOLE_Z.0) / 2.0 - SPOKE_RADIUS;
-            assert!(clear_x > 0.004 && clear_z > 0.01, "{clear_x} {clear_z}");
+            // Hanging, the centre of mass lies straight below the spoke (square to it).
+            let hung = mug_on_spoke(0, side, THREAD_TO, hanging_spoke_in_mug());
+            let mass = hung * mug_centre_of_mass();
+            let spoke_point = hung * hanging_spoke_in_mug();
+            let d = (mass - spoke_point) - axis * (mass - spoke_point).dot(axis);
+            let plumb = (DVec3::Z - axis * axis.z).normalize();
+            assert!(d.normalize().dot(-plumb) > 1.0 - 1e-9, "{d:?}");
         }
-        // Lowered for the release, the top bar's underside ends RELEASE_GAP above the spoke.
-        let pose = mug_on_spoke(0, 1.0, THREAD_TO, release_drop());
-        let up = pose.rotation * DVec3::Z;
-        let bar = pose * DVec3::new(hole_middle().x, 0.0, HOLE_Z.1);
-        let from_axis = (bar - middle) - axis * (bar - middle).dot(axis);
-        assert!((from_axis.length() - SPOKE_RADIUS - RELEASE_GAP).abs() < 2e-3, "{}", from_axis.length());
-        assert!(up.z > 0.9);
+        // The hole leaves the spoke room: 4.5 mm across, 15.5 mm up and down; hanging, it is
+        // 4 mm from the top bar and from the body.
+        assert!(HOLE_OUT / 2.0 - SPOKE_RADIUS > 0.004 && (HOLE_Z.1 - HOLE_Z.0) / 2.0 - SPOKE_RADIUS > 0.015);
+        let h = hanging_spoke_in_mug();
+        assert!((HOLE_Z.1 - h.z - SPOKE_RADIUS - RELEASE_GAP).abs() < 1e-12);
+        assert!((h.x - MUG_RADIUS - SPOKE_RADIUS - RELEASE_GAP).abs() < 1e-12);
+        assert!(h.x + SPOKE_RADIUS < MUG_RADIUS + HOLE_OUT, "clear of the outer bar");
     }
 
     #[test]
