@@ -83,6 +83,10 @@ const THREAD_TO: f64 = -0.005;
 const RELEASE_GAP: f64 = 0.004;
 /// The spokes the demo hangs mugs 0, 1 and 2 on (success takes any of spokes 0 to 2).
 const SPOKE_ORDER: [usize; 3] = [0, 2, 1];
+/// Where on the rim a mug may be pinched (azimuths in M, the handle at 0), and the open pads'
+/// outer faces' reach from the tool centre.
+const PINCH_AZIMUTHS_DEG: [f64; 5] = [180.0, 135.0, 225.0, 90.0, 270.0];
+const OPEN_PAD_REACH: f64 = 0.05;
 /// After letting a mug go (with more to hang), the gripper backs out of its rim this far.
 const BACK_OUT: f64 = 0.08;
 
@@ -198,9 +202,26 @@ fn mug_on_spoke(k: usize, side: f64, along: f64, through: DVec3) -> DPose3 {
 }
 
 /// The tool pose pinching the mug's wall opposite its handle, in M.
-fn pinch_in_mug() -> DPose3 {
+fn pinch_in_mug(azimuth: f64) -> DPose3 {
     let r = MUG_RADIUS - MUG_WALL / 2.0;
-    DPose3::from_parts(DVec3::new(-r, 0.0, MUG_HEIGHT - GRIP_BELOW_RIM), top_down(0.0))
+    DPose3::from_parts(DVec3::new(r * azimuth.cos(), r * azimuth.sin(), MUG_HEIGHT - GRIP_BELOW_RIM), top_down(azimuth))
+}
+
+/// How close the open pads, pinching the mug at `at` (yaw `yaw`) at `azimuth` in M, come to
+/// the other mugs standing at `others` (each within its handle's reach of its centre).
+fn pad_clearance(at: [f64; 2], yaw: f64, azimuth: f64, others: &[[f64; 2]]) -> f64 {
+    let r = MUG_RADIUS - MUG_WALL / 2.0;
+    let a = yaw + azimuth;
+    let reach = MUG_RADIUS + HOLE_OUT + HANDLE_BAR;
+    let mut room = f64::INFINITY;
+    for side in [-1.0, 1.0] {
+        let d = r + side * OPEN_PAD_REACH;
+        let pad = [at[0] + d * a.cos(), at[1] + d * a.sin()];
+        for o in others {
+            room = room.min((pad[0] - o[0]).hypot(pad[1] - o[1]) - reach);
+        }
+    }
+    room
 }
 
 impl Task for PlaceCups {
@@ -292,30 +313,44 @@ impl Task for PlaceCups {
             })
             .collect();
 
-        let pinch = pinch_in_mug();
         let mut demo = Vec::new();
         for (i, at) in places.iter().enumerate().take(variation + 1) {
             let mug_now = at.pose(t, 0.0);
-            let grasp = mug_now * pinch;
-            let above = DPose3::from_parts(grasp.translation + DVec3::Z * ABOVE_GRIP, grasp.rotation);
-            let lifted = DPose3::from_parts(grasp.translation + DVec3::Z * LIFT, grasp.rotation);
-            // Of the two sides, one whose threaded pose the arm can reach.
             let k = SPOKE_ORDER[i];
-            let tool_at = |side: f64, along: f64, through: DVec3| tree * mug_on_spoke(k, side, along, through) * pinch;
+            // The mugs still on the table beside this one.
+            let others: Vec<[f64; 2]> = places[i + 1..].iter().map(|p| p.xy).collect();
+            let mut pinches: Vec<f64> = PINCH_AZIMUTHS_DEG.iter().map(|d| d.to_radians()).collect();
+            pinches.sort_by(|&a, &b| {
+                pad_clearance(at.xy, at.yaw, b, &others).total_cmp(&pad_clearance(at.xy, at.yaw, a, &others))
+            });
+            // Of the pinches, the clearest; of the two sides of the spoke, one whose threaded
+            // poses the arm can reach.
             let home = world.robot.home.clone();
-            let side = [1.0, -1.0]
-                .into_iter()
-                .find(|&s| {
-                    [tool_at(s, THREAD_FROM, hole_middle()), tool_at(s, THREAD_TO, hanging_spoke_in_mug())]
-                        .iter()
-                        .all(|p| !world.robot.ik(p, &home).is_empty())
-                })
+            let tool_at = |pinch: &DPose3, side: f64, along: f64, through: DVec3| {
+                tree * mug_on_spoke(k, side, along, through) * *pinch
+            };
+            let reachable = |pinch: &DPose3, side: f64| {
+                [
+                    tool_at(pinch, side, THREAD_FROM, hole_middle()),
+                    tool_at(pinch, side, THREAD_TO, hanging_spoke_in_mug()),
+                ]
+                .iter()
+                .all(|p| !world.robot.ik(p, &home).is_empty())
+            };
+            let (pinch, side) = pinches
+                .iter()
+                .flat_map(|&a| [(pinch_in_mug(a), 1.0), (pinch_in_mug(a), -1.0)])
+                .find(|(p, s)| reachable(p, *s))
                 .ok_or_else(|| TaskError::Infeasible {
                     task: self.name().into(),
                     seed: 0,
                     attempts: 1,
-                    last: format!("spoke {k} cannot be reached from either side"),
+                    last: format!("spoke {k} cannot be reached with mug {i}"),
                 })?;
+            let tool_at = |side: f64, along: f64, through: DVec3| tool_at(&pinch, side, along, through);
+            let grasp = mug_now * pinch;
+            let above = DPose3::from_parts(grasp.translation + DVec3::Z * ABOVE_GRIP, grasp.rotation);
+            let lifted = DPose3::from_parts(grasp.translation + DVec3::Z * LIFT, grasp.rotation);
             if i > 0 {
                 let released = demo.last().map(|s: &DemoStep| s.keyframe.pose).expect("a mug was let go");
                 let back = released.rotation * DVec3::Z * -BACK_OUT;
