@@ -71,12 +71,14 @@ fn demos_succeed(task: &str) {
     assert!(ok >= 19, "{task}: the scripted demo succeeded on {ok} of {SEEDS} seeds:\n{}", failures.join("\n"));
 }
 
-fn dropping_the_last_keyframe_fails(task: &str) {
+/// Drops the demo's last `n` keyframes: 1 for a demo that ends by letting go, more for one
+/// that retreats after it (which the episode may not reach: it ends once the task is solved).
+fn dropping_the_last_keyframes_fails(task: &str, n: usize) {
     for seed in 0..5 {
         let (success, _, why) = run(task, seed, &|k| {
-            k.pop();
+            k.truncate(k.len() - n);
         });
-        assert!(!success, "{task} seed {seed} succeeds without its last keyframe:\n{why}");
+        assert!(!success, "{task} seed {seed} succeeds without its last {n} keyframes:\n{why}");
     }
 }
 
@@ -187,6 +189,9 @@ fn placement_covers_the_workspace(task: &str) {
 
 macro_rules! task_tests {
     ($module:ident, $name:literal, $($extra:tt)*) => {
+        task_tests!(drop_last 1, $module, $name, $($extra)*);
+    };
+    (drop_last $n:literal, $module:ident, $name:literal, $($extra:tt)*) => {
         mod $module {
             #[test]
             fn placement_covers_the_workspace() {
@@ -201,8 +206,8 @@ macro_rules! task_tests {
                 super::demos_succeed($name);
             }
             #[test]
-            fn dropping_the_last_keyframe_fails() {
-                super::dropping_the_last_keyframe_fails($name);
+            fn dropping_the_last_keyframes_fails() {
+                super::dropping_the_last_keyframes_fails($name, $n);
             }
             #[test]
             fn the_same_seed_gives_the_same_episode() {
@@ -787,17 +792,19 @@ task_tests! {
     }
 }
 
+// The demo ends by letting go and backing the pad out of the mug's rim.
 task_tests! {
+    drop_last 2,
     place_cups,
     "place_cups",
     #[test]
     fn letting_go_before_the_spoke_fails() {
-        // The threading and the release moved 9 cm back along the thread: the mug is let go
-        // with its handle beyond the spoke's tip and falls.
+        // The threading, the release and the back-out moved back along the thread by its
+        // length: the mug is let go with its handle beyond the spoke's tip and falls.
         super::edited_demo_fails_its_check("place_cups", "mug 0 on a spoke", &|k| {
             let n = k.len();
-            let back = k[n - 3].pose.translation - k[n - 2].pose.translation;
-            for kf in &mut k[n - 2..] {
+            let back = k[n - 4].pose.translation - k[n - 3].pose.translation;
+            for kf in &mut k[n - 3..] {
                 kf.pose.translation += back;
             }
         });
@@ -805,7 +812,10 @@ task_tests! {
     #[test]
     fn keeping_hold_of_the_mug_fails() {
         super::edited_demo_fails_its_check("place_cups", "nothing grasped", &|k| {
-            k.last_mut().unwrap().gripper_open = 0.0;
+            let n = k.len();
+            for kf in &mut k[n - 2..] {
+                kf.gripper_open = 0.0;
+            }
         });
     }
 }

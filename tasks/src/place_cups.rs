@@ -2,11 +2,12 @@
 //!
 //! **The task.** A mug tree (a pole with four spokes rising 20 degrees) stands on the table
 //! with a fourth mug already hanging on one spoke; three mugs stand on the table. The robot
-//! pinches a mug's rim wall from above on the side away from its handle (one pad inside the
-//! mug), lifts it, tilts it so that the handle's hole lines up with a free spoke, threads the
-//! handle onto the spoke from its tip, lowers it 1 cm so the handle rests on the spoke, and
-//! lets go. RLBench's 3 variations ask for 1, 2 or 3 mugs (variation v: mugs 0 to v, onto
-//! spokes 0 to v).
+//! pinches a mug's rim wall from above (one pad inside the mug), lifts it, turns it so that the
+//! handle's hole lines up with a free spoke, threads the handle onto the spoke from its tip,
+//! moves it so the spoke sits in the hole's upper inner corner, lets go, and backs the pad out
+//! of the rim. RLBench's 3 variations ask for 1, 2 or 3 mugs (variation v: mugs 0 to v, each
+//! onto any of spokes 0 to 2). The demo hangs the asked mugs nearest the tree first, onto
+//! spokes 0, 2 and 1 in turn, and rises clear of the tree before fetching the next.
 //!
 //! **Randomized.** The task yaw in [-pi/2, pi/2] (RLBench's `base_rotation_bounds`) and
 //! position; the three mugs placed by the spawn rules in the 0.476 x 0.314 m boundary (yaw
@@ -24,7 +25,7 @@
 //! dynamic): it only has to stay out of the way. Of the two ways a mug can be threaded onto a
 //! spoke (its body on either side of the spoke), the demo takes one the arm can reach.
 
-use crate::frames::{straight_else_planned, top_down};
+use crate::frames::{open_pad_clearance, straight_else_planned, top_down};
 use crate::sampling::{Boundary, Footprint, Spawner, FULL_TURN};
 use harness::conditions::{Check, Condition, Frame, Region, Volume};
 use harness::execute::Keyframe;
@@ -79,7 +80,7 @@ const LIFT: f64 = 0.15;
 /// where it stops; then the mug is moved so that the spoke lies in the hole's upper inner
 /// corner, this far from the top bar and the body, and let go.
 const THREAD_FROM: f64 = 0.085;
-const THREAD_TO: f64 = -0.005;
+const THREAD_TO: f64 = 0.03;
 const RELEASE_GAP: f64 = 0.004;
 /// The spokes the demo hangs mugs 0, 1 and 2 on (success takes any of spokes 0 to 2).
 const SPOKE_ORDER: [usize; 3] = [0, 2, 1];
@@ -87,8 +88,12 @@ const SPOKE_ORDER: [usize; 3] = [0, 2, 1];
 /// outer faces' reach from the tool centre.
 const PINCH_AZIMUTHS_DEG: [f64; 5] = [180.0, 135.0, 225.0, 90.0, 270.0];
 const OPEN_PAD_REACH: f64 = 0.05;
-/// After letting a mug go (with more to hang), the gripper backs out of its rim this far.
+/// After letting a mug go, the gripper backs out of its rim this far along the tool axis: the
+/// open pad left inside the tilted mug would otherwise keep holding it up off the spoke.
 const BACK_OUT: f64 = 0.08;
+/// With another mug to fetch, the gripper then rises this far, clear of the hung mugs, so that
+/// the plan to the next mug starts above the tree rather than among its spokes.
+const RISE_AWAY: f64 = 0.12;
 
 fn mug_parts() -> Vec<(Geometry, DPose3)> {
     let middle = MUG_RADIUS - MUG_WALL / 2.0;
@@ -213,15 +218,8 @@ fn pad_clearance(at: [f64; 2], yaw: f64, azimuth: f64, others: &[[f64; 2]]) -> f
     let r = MUG_RADIUS - MUG_WALL / 2.0;
     let a = yaw + azimuth;
     let reach = MUG_RADIUS + HOLE_OUT + HANDLE_BAR;
-    let mut room = f64::INFINITY;
-    for side in [-1.0, 1.0] {
-        let d = r + side * OPEN_PAD_REACH;
-        let pad = [at[0] + d * a.cos(), at[1] + d * a.sin()];
-        for o in others {
-            room = room.min((pad[0] - o[0]).hypot(pad[1] - o[1]) - reach);
-        }
-    }
-    room
+    let discs: Vec<([f64; 2], f64)> = others.iter().map(|&o| (o, reach)).collect();
+    open_pad_clearance([at[0] + r * a.cos(), at[1] + r * a.sin()], a, OPEN_PAD_REACH, &discs)
 }
 
 impl Task for PlaceCups {
@@ -314,11 +312,18 @@ impl Task for PlaceCups {
             .collect();
 
         let mut demo = Vec::new();
-        for (i, at) in places.iter().enumerate().take(variation + 1) {
+        // The asked mugs, nearest the tree first: a mug hung on the tree crowds the arm's way
+        // to a mug standing beside it, not to one farther off.
+        let mut order: Vec<usize> = (0..=variation).collect();
+        let from_tree = |i: usize| (places[i].xy[0] - TREE_XY[0]).hypot(places[i].xy[1] - TREE_XY[1]);
+        order.sort_by(|&a, &b| from_tree(a).total_cmp(&from_tree(b)));
+        for (n, &i) in order.iter().enumerate() {
+            let at = &places[i];
             let mug_now = at.pose(t, 0.0);
-            let k = SPOKE_ORDER[i];
+            let k = SPOKE_ORDER[n];
             // The mugs still on the table beside this one.
-            let others: Vec<[f64; 2]> = places[i + 1..].iter().map(|p| p.xy).collect();
+            let others: Vec<[f64; 2]> =
+                (0..places.len()).filter(|j| !order[..=n].contains(j)).map(|j| places[j].xy).collect();
             let mut pinches: Vec<f64> = PINCH_AZIMUTHS_DEG.iter().map(|d| d.to_radians()).collect();
             pinches.sort_by(|&a, &b| {
                 pad_clearance(at.xy, at.yaw, b, &others).total_cmp(&pad_clearance(at.xy, at.yaw, a, &others))
@@ -351,14 +356,9 @@ impl Task for PlaceCups {
             let grasp = mug_now * pinch;
             let above = DPose3::from_parts(grasp.translation + DVec3::Z * ABOVE_GRIP, grasp.rotation);
             let lifted = DPose3::from_parts(grasp.translation + DVec3::Z * LIFT, grasp.rotation);
-            if i > 0 {
-                let released = demo.last().map(|s: &DemoStep| s.keyframe.pose).expect("a mug was let go");
-                let back = released.rotation * DVec3::Z * -BACK_OUT;
-                demo.push(DemoStep::new(
-                    &format!("back out of mug {}", i - 1),
-                    Keyframe::linear(DPose3::from_parts(released.translation + back, released.rotation), 1.0, true),
-                ));
-            }
+            let released = tool_at(side, THREAD_TO, hanging_spoke_in_mug());
+            let backed_out =
+                DPose3::from_parts(released.translation - released.rotation * DVec3::Z * BACK_OUT, released.rotation);
             demo.extend([
                 DemoStep::new(&format!("above mug {i}'s rim"), Keyframe::planned(above, 1.0, false)),
                 DemoStep::new(&format!("pinch mug {i}'s rim"), straight_else_planned(grasp, 0.0)),
@@ -371,11 +371,19 @@ impl Task for PlaceCups {
                     &format!("thread mug {i} onto spoke {k}"),
                     Keyframe::linear(tool_at(side, THREAD_TO, hole_middle()), 0.0, true),
                 ),
-                DemoStep::new(
-                    &format!("hang mug {i} on spoke {k} and let go"),
-                    Keyframe::linear(tool_at(side, THREAD_TO, hanging_spoke_in_mug()), 1.0, true),
-                ),
+                DemoStep::new(&format!("hang mug {i} on spoke {k} and let go"), Keyframe::linear(released, 1.0, true)),
+                DemoStep::new(&format!("back out of mug {i}"), Keyframe::linear(backed_out, 1.0, true)),
             ]);
+            if n + 1 < order.len() {
+                demo.push(DemoStep::new(
+                    &format!("up away from mug {i}"),
+                    Keyframe::linear(
+                        DPose3::from_parts(backed_out.translation + DVec3::Z * RISE_AWAY, backed_out.rotation),
+                        1.0,
+                        false,
+                    ),
+                ));
+            }
         }
         let count = variation + 1;
         let descriptions = if variation == 0 {
