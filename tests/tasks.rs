@@ -799,12 +799,14 @@ task_tests! {
     "place_cups",
     #[test]
     fn letting_go_before_the_spoke_fails() {
-        // The threading, the release and the back-out moved back along the thread by its
-        // length: the mug is let go with its handle beyond the spoke's tip and falls.
+        // The threading (with the release) and the back-out moved back along the thread by
+        // twice its length: the mug is let go with its handle 9 cm beyond the spoke's tip and
+        // falls. (Let go at the threading's start, 4 cm beyond it, the falling mug's body can
+        // still catch on the spoke.)
         super::edited_demo_fails_its_check("place_cups", "mug 0 on a spoke", &|k| {
             let n = k.len();
-            let back = k[n - 4].pose.translation - k[n - 3].pose.translation;
-            for kf in &mut k[n - 3..] {
+            let back = (k[n - 3].pose.translation - k[n - 2].pose.translation) * 2.0;
+            for kf in &mut k[n - 2..] {
                 kf.pose.translation += back;
             }
         });

@@ -3,9 +3,9 @@
 //! **The task.** A mug tree (a pole with four spokes rising 20 degrees) stands on the table
 //! with a fourth mug already hanging on one spoke; three mugs stand on the table. The robot
 //! pinches a mug's rim wall from above (one pad inside the mug), lifts it, turns it so that the
-//! handle's hole lines up with a free spoke, threads the handle onto the spoke from its tip,
-//! moves it so the spoke sits in the hole's upper inner corner, lets go, and backs the pad out
-//! of the rim. RLBench's 3 variations ask for 1, 2 or 3 mugs (variation v: mugs 0 to v, each
+//! handle's hole lines up with a free spoke, threads the handle onto the spoke from its tip
+//! until the spoke sits in the hole's upper inner corner, lets go, and backs the pad out of the
+//! rim. RLBench's 3 variations ask for 1, 2 or 3 mugs (variation v: mugs 0 to v, each
 //! onto any of spokes 0 to 2). The demo hangs the asked mugs nearest the tree first, onto
 //! spokes 0, 2 and 1 in turn, and rises clear of the tree before fetching the next.
 //!
@@ -74,11 +74,19 @@ const SPACING: f64 = 0.10;
 /// The pinch: the tool centre on the wall's middle, this far below the rim (RLBench's grasp
 /// is 2.5 cm below it), and above it before.
 const GRIP_BELOW_RIM: f64 = 0.025;
+/// The pinch closes from this far outside the wall's middle: the open fingers' backs reach
+/// about 60 mm from the tool centre, and the far wall is 62 mm from the near one, so a pinch
+/// centred on the wall starts with the inner finger pressed into the far wall (a stall at once,
+/// the fingers left 99% open). From here the inner pad meets the wall first and draws the mug
+/// the 10 mm to the middle between the pads.
+const PINCH_OUTWARD: f64 = 0.010;
 const ABOVE_GRIP: f64 = 0.10;
 const LIFT: f64 = 0.15;
-/// Along the spoke (from its middle, outwards): where the hole's middle starts threading, and
-/// where it stops; then the mug is moved so that the spoke lies in the hole's upper inner
-/// corner, this far from the top bar and the body, and let go.
+/// Along the spoke (from its middle, outwards): where the threading starts, with the spoke's
+/// axis through the hole's middle, and where it ends and the mug is let go, with the axis in
+/// the hole's upper inner corner, RELEASE_GAP from the top bar and the body. One straight move
+/// between the two: the spoke drifts 11.5 mm up the 44 mm hole on the way, and a stop between
+/// threading and settling the handle is one that PerAct's keyframe heuristic passes over.
 const THREAD_FROM: f64 = 0.085;
 const THREAD_TO: f64 = 0.03;
 const RELEASE_GAP: f64 = 0.004;
@@ -206,16 +214,17 @@ fn mug_on_spoke(k: usize, side: f64, along: f64, through: DVec3) -> DPose3 {
     DPose3::from_parts(on_axis - rotation * through, rotation)
 }
 
-/// The tool pose pinching the mug's wall opposite its handle, in M.
-fn pinch_in_mug(azimuth: f64) -> DPose3 {
-    let r = MUG_RADIUS - MUG_WALL / 2.0;
+/// The tool pose pinching the mug's wall at `azimuth`, in M, `outward` of the wall's middle.
+/// Closed, the pads centre the wall between them: the mug is then held at `outward` 0.
+fn pinch_in_mug(azimuth: f64, outward: f64) -> DPose3 {
+    let r = MUG_RADIUS - MUG_WALL / 2.0 + outward;
     DPose3::from_parts(DVec3::new(r * azimuth.cos(), r * azimuth.sin(), MUG_HEIGHT - GRIP_BELOW_RIM), top_down(azimuth))
 }
 
 /// How close the open pads, pinching the mug at `at` (yaw `yaw`) at `azimuth` in M, come to
 /// the other mugs standing at `others` (each within its handle's reach of its centre).
 fn pad_clearance(at: [f64; 2], yaw: f64, azimuth: f64, others: &[[f64; 2]]) -> f64 {
-    let r = MUG_RADIUS - MUG_WALL / 2.0;
+    let r = MUG_RADIUS - MUG_WALL / 2.0 + PINCH_OUTWARD;
     let a = yaw + azimuth;
     let reach = MUG_RADIUS + HOLE_OUT + HANDLE_BAR;
     let discs: Vec<([f64; 2], f64)> = others.iter().map(|&o| (o, reach)).collect();
@@ -342,18 +351,19 @@ impl Task for PlaceCups {
                 .iter()
                 .all(|p| !world.robot.ik(p, &home).is_empty())
             };
-            let (pinch, side) = pinches
+            let (azimuth, side) = pinches
                 .iter()
-                .flat_map(|&a| [(pinch_in_mug(a), 1.0), (pinch_in_mug(a), -1.0)])
-                .find(|(p, s)| reachable(p, *s))
+                .flat_map(|&a| [(a, 1.0), (a, -1.0)])
+                .find(|&(a, s)| reachable(&pinch_in_mug(a, 0.0), s))
                 .ok_or_else(|| TaskError::Infeasible {
                     task: self.name().into(),
                     seed: 0,
                     attempts: 1,
                     last: format!("spoke {k} cannot be reached with mug {i}"),
                 })?;
-            let tool_at = |side: f64, along: f64, through: DVec3| tool_at(&pinch, side, along, through);
-            let grasp = mug_now * pinch;
+            let held = pinch_in_mug(azimuth, 0.0);
+            let tool_at = |side: f64, along: f64, through: DVec3| tool_at(&held, side, along, through);
+            let grasp = mug_now * pinch_in_mug(azimuth, PINCH_OUTWARD);
             let above = DPose3::from_parts(grasp.translation + DVec3::Z * ABOVE_GRIP, grasp.rotation);
             let lifted = DPose3::from_parts(grasp.translation + DVec3::Z * LIFT, grasp.rotation);
             let released = tool_at(side, THREAD_TO, hanging_spoke_in_mug());
@@ -368,10 +378,9 @@ impl Task for PlaceCups {
                     Keyframe::planned(tool_at(side, THREAD_FROM, hole_middle()), 0.0, false),
                 ),
                 DemoStep::new(
-                    &format!("thread mug {i} onto spoke {k}"),
-                    Keyframe::linear(tool_at(side, THREAD_TO, hole_middle()), 0.0, true),
+                    &format!("thread mug {i} onto spoke {k} and let go"),
+                    Keyframe::linear(released, 1.0, true),
                 ),
-                DemoStep::new(&format!("hang mug {i} on spoke {k} and let go"), Keyframe::linear(released, 1.0, true)),
                 DemoStep::new(&format!("back out of mug {i}"), Keyframe::linear(backed_out, 1.0, true)),
             ]);
             if n + 1 < order.len() {
