@@ -121,7 +121,9 @@ enum Command {
         task: Vec<String>,
         /// scripted, random, replay:DEMOS (the keyframes PerAct's heuristic finds in demos
         /// recorded with `kt demos --split test` on the same seeds), or transporter:CKPT (one
-        /// checkpoint folder per task: CKPT/TASK, or CKPT itself when evaluating one task).
+        /// checkpoint per task: the folder CKPT/checkpoints.json names for it, which `kt train`
+        /// writes; without that file CKPT/TASK, or CKPT itself). Several tasks' checkpoints give
+        /// one folder per task under --out and one table over all of them in --out itself.
         #[arg(long, default_value = "scripted")]
         policy: String,
         #[arg(long, default_value_t = 25)]
@@ -828,6 +830,9 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
         start.elapsed().as_secs_f64() / (t.step - first).max(1) as f64,
         out.display()
     );
+    if let Some(manifest) = policy::manifest::record(out, task).map_err(anyhow::Error::msg)? {
+        println!("{task} -> {} recorded in {}", out.display(), manifest.display());
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -969,7 +974,7 @@ fn eval(
         let root = std::path::PathBuf::from(ckpt);
         let mut g = Vec::new();
         for t in task_list {
-            let dir = if root.join(t.name()).join("config.json").exists() { root.join(t.name()) } else { root.clone() };
+            let dir = policy::manifest::resolve(&root, t.name()).map_err(anyhow::Error::msg)?;
             // Loaded once here so a bad checkpoint is reported before any episode runs.
             let tr = policy::Transporter::load(&dir, None)?;
             if let Some(trained) = tr.task.as_deref().filter(|&trained| trained != t.name()) {
@@ -1057,6 +1062,13 @@ fn eval(
         summaries.push((dir, s));
     }
     let wall = start.elapsed().as_secs_f64();
+    if multi {
+        // One table over every task: the per-task folders joined in OUT itself, as `kt results
+        // merge` joins them. A shard's table is partial by nature, and says which are missing.
+        let dirs: Vec<&std::path::Path> = summaries.iter().map(|(d, _)| d.as_path()).collect();
+        let s = harness::eval::merge(&dirs, out, options.shard.is_some()).map_err(anyhow::Error::msg)?;
+        summaries = vec![(out.to_path_buf(), s)];
+    }
     for (dir, s) in &summaries {
         print!("{}", s.markdown());
         println!("results in {}", dir.display());

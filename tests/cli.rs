@@ -190,3 +190,66 @@ fn bad_counts_and_task_lists_are_refused_by_name() {
     }
     assert!(!out.join("episodes.jsonl").exists(), "a refused run wrote episodes");
 }
+
+#[test]
+fn per_task_checkpoints_give_one_table_through_the_manifest() {
+    let root = std::env::temp_dir().join(format!("kt-cli-manifest-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let demos = root.join("demos");
+    let ckpt = root.join("ckpt");
+    let d = demos.to_str().unwrap();
+    // Folder names that are not the task names: only the manifest links them.
+    for (task, folder) in [("push_buttons", "pb_run"), ("open_drawer", "od_run")] {
+        let (code, out, err) = kt(&["demos", "--task", task, "--episodes", "1", "--size", "32", "--out", d]);
+        assert_eq!(code, 0, "{out}\n{err}");
+        let o = ckpt.join(folder);
+        let (code, out, err) = kt(&[
+            "train",
+            "--task",
+            task,
+            "--demos",
+            &format!("{d}/{task}"),
+            "--steps",
+            "1",
+            "--out",
+            o.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{out}\n{err}");
+        assert!(out.contains(&format!("recorded in {}", ckpt.join("checkpoints.json").display())), "{out}");
+    }
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join("checkpoints.json")).unwrap()).unwrap();
+    assert_eq!(manifest["checkpoints"]["push_buttons"], "pb_run");
+    assert_eq!(manifest["checkpoints"]["open_drawer"], "od_run");
+    let policy = format!("transporter:{}", ckpt.display());
+    let results = root.join("results");
+    let (code, out, err) = kt(&[
+        "eval",
+        "--task",
+        "push_buttons,open_drawer",
+        "--policy",
+        &policy,
+        "--episodes",
+        "1",
+        "--out",
+        results.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    // One folder per task, and one table over both in --out itself.
+    for task in ["push_buttons", "open_drawer"] {
+        assert!(results.join(task).join("episodes.jsonl").is_file(), "{task}'s folder");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(results.join("summary.json")).unwrap()).unwrap();
+    let tasks: Vec<&str> = summary["tasks"].as_array().unwrap().iter().map(|t| t["task"].as_str().unwrap()).collect();
+    assert_eq!(tasks.len(), 2, "{summary}");
+    assert!(tasks.contains(&"push_buttons") && tasks.contains(&"open_drawer"), "{tasks:?}");
+    assert_eq!(std::fs::read_to_string(results.join("episodes.jsonl")).unwrap().lines().count(), 2);
+    // A task the manifest does not list is refused by name before any episode runs.
+    let (code, _, err) = kt(&["eval", "--task", "close_jar", "--policy", &policy, "--episodes", "1", "--out", d]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("checkpoints.json: no checkpoint for task close_jar (it lists open_drawer, push_buttons)"),
+        "{err}"
+    );
+}

@@ -7,6 +7,7 @@ pub mod augment;
 pub mod config;
 pub mod data;
 pub mod fit;
+pub mod manifest;
 pub mod model;
 pub mod nets;
 pub mod sampling;
