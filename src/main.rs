@@ -113,6 +113,13 @@ enum Command {
         /// split, reporting each, instead of stopping at the first.
         #[arg(long)]
         skip_bad: bool,
+        /// Held-out demos (recorded with --split test, DIR/TASK/*.mcap or DIR/*.mcap): their
+        /// keyframes' loss and accuracies go into the checkpoint's curves.csv and curves.png.
+        #[arg(long)]
+        validation: Option<PathBuf>,
+        /// Evaluate the held-out demos every this many steps (and at the last).
+        #[arg(long, default_value_t = 50)]
+        validate_every: usize,
     },
     /// Evaluate a policy on test episodes and write result tables and plots.
     Eval {
@@ -319,8 +326,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Bench { what: BenchWhat::Policy { config, timings, repeats } } => {
             bench_policy(&config, timings, repeats.max(1))
         }
-        Command::Train { task, demos, config, steps, out, resume, seed, skip_bad } => {
-            train(&task, &demos, &config, TrainRun { steps, out: &out, resume, seed, skip_bad })
+        Command::Train { task, demos, config, steps, out, resume, seed, skip_bad, validation, validate_every } => {
+            if validate_every == 0 {
+                bail!("--validate-every must be at least 1");
+            }
+            let validation = validation.as_deref().map(|d| (d, validate_every));
+            train(&task, &demos, &config, TrainRun { steps, out: &out, resume, seed, skip_bad, validation })
         }
         Command::Bench { what: BenchWhat::Env { episodes, size, task } } => bench_env(episodes.max(1), size, &task),
         Command::Bench { what: BenchWhat::World { plans } } => {
@@ -744,6 +755,48 @@ struct TrainRun<'a> {
     resume: bool,
     seed: u64,
     skip_bad: bool,
+    /// Held-out demos and how often to evaluate them.
+    validation: Option<(&'a std::path::Path, usize)>,
+}
+
+/// The training samples of `task`'s demos of `split` in `demos` (or `demos/TASK`): with the
+/// folder read, how many keyframes fell outside the scene bounds, and how many bad files were
+/// skipped (`skip_bad`; otherwise the first bad file is the error).
+fn load_samples(
+    t: &policy::Transporter,
+    demos: &std::path::Path,
+    task: &str,
+    split: harness::demo::Split,
+    skip_bad: bool,
+) -> Result<(Vec<policy::TrainSample>, std::path::PathBuf, usize, usize)> {
+    let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
+    let expected = harness::demo::Expected { task: Some(task.to_string()), split: Some(split) };
+    let mut samples = Vec::new();
+    let (mut outside, mut bad_files) = (0, 0);
+    for s in harness::demo::SampleStream::open_expecting(&dir, expected)? {
+        let s = match s {
+            Ok(s) => s,
+            Err(e) if skip_bad => {
+                eprintln!("skipped: {e}");
+                bad_files += 1;
+                continue;
+            }
+            Err(e) => bail!("{e}\n(pass --skip-bad to train on the other files)"),
+        };
+        match policy::data::from_demo(t, &s) {
+            Some(x) => samples.push(x),
+            None => outside += 1,
+        }
+    }
+    if samples.is_empty() {
+        bail!(
+            "{}: no {} samples (record demos with kt demos --task {task} --split {} --out ...)",
+            dir.display(),
+            split.name(),
+            split.name()
+        );
+    }
+    Ok((samples, dir, outside, bad_files))
 }
 
 fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Result<ExitCode> {
@@ -764,28 +817,19 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
         policy::Transporter::new(cfg.clone(), run.seed).map_err(|e| anyhow::anyhow!("config {config}: {e}"))?
     };
     t.task = Some(task.to_string());
-    let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
-    let expected = harness::demo::Expected { task: Some(task.to_string()), split: Some(harness::demo::Split::Train) };
-    let mut samples = Vec::new();
-    let (mut outside, mut bad_files) = (0, 0);
-    for s in harness::demo::SampleStream::open_expecting(&dir, expected)? {
-        let s = match s {
-            Ok(s) => s,
-            Err(e) if run.skip_bad => {
-                eprintln!("skipped: {e}");
-                bad_files += 1;
-                continue;
-            }
-            Err(e) => bail!("{e}\n(pass --skip-bad to train on the other files)"),
-        };
-        match policy::data::from_demo(&t, &s) {
-            Some(x) => samples.push(x),
-            None => outside += 1,
+    let (samples, dir, outside, bad_files) = load_samples(&t, demos, task, harness::demo::Split::Train, run.skip_bad)?;
+    let held_out = match run.validation {
+        Some((d, every)) => {
+            let (v, vdir, v_outside, v_bad) = load_samples(&t, d, task, harness::demo::Split::Test, run.skip_bad)?;
+            println!(
+                "{task}: {} held-out samples from {} ({v_outside} outside the scene bounds, {v_bad} bad files skipped), evaluated every {every} steps",
+                v.len(),
+                vdir.display()
+            );
+            Some((v, every))
         }
-    }
-    if samples.is_empty() {
-        bail!("{}: no training samples (record demos with kt demos --task {task} --out ...)", dir.display());
-    }
+        None => None,
+    };
     println!(
         "{task}: {} samples from {} ({outside} keyframes outside the scene bounds skipped, {bad_files} bad files skipped), config {config}",
         samples.len(),
@@ -804,7 +848,13 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
     );
     let start = Instant::now();
     let first = t.step;
-    let last = policy::fit::fit(&mut t, &samples, run.steps, 100, out, |stats| {
+    let validation =
+        held_out.as_ref().map(|(v, every)| policy::fit::Validation { samples: v.as_slice(), every: *every });
+    let last = policy::fit::fit_validated(&mut t, &samples, validation, run.steps, 100, out, |stats, held| {
+        if let Some(h) = held {
+            let acc: Vec<String> = h.level_exact.iter().map(|a| format!("{a:.2}")).collect();
+            bar.println(format!("step {}: held-out loss {:.3}, level acc [{}]", stats.step, h.loss, acc.join(" ")));
+        }
         let acc: Vec<String> = stats.level_accuracy.iter().map(|a| format!("{a:.2}")).collect();
         bar.set_message(format!(
             "loss {:.3}, level acc [{}], open {:.2}, collide {:.2}",

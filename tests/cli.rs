@@ -199,8 +199,13 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
     let ckpt = root.join("ckpt");
     let d = demos.to_str().unwrap();
     // Folder names that are not the task names: only the manifest links them.
+    let held_out = root.join("held_out");
+    let h = held_out.to_str().unwrap();
     for (task, folder) in [("push_buttons", "pb_run"), ("open_drawer", "od_run")] {
         let (code, out, err) = kt(&["demos", "--task", task, "--episodes", "1", "--size", "32", "--out", d]);
+        assert_eq!(code, 0, "{out}\n{err}");
+        let (code, out, err) =
+            kt(&["demos", "--task", task, "--episodes", "1", "--size", "32", "--split", "test", "--out", h]);
         assert_eq!(code, 0, "{out}\n{err}");
         let o = ckpt.join(folder);
         let (code, out, err) = kt(&[
@@ -210,13 +215,42 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
             "--demos",
             &format!("{d}/{task}"),
             "--steps",
-            "1",
+            "3",
+            "--validation",
+            h,
+            "--validate-every",
+            "2",
             "--out",
             o.to_str().unwrap(),
         ]);
         assert_eq!(code, 0, "{out}\n{err}");
         assert!(out.contains(&format!("recorded in {}", ckpt.join("checkpoints.json").display())), "{out}");
+        // Every step's row; the held-out columns filled at step 2 and at the last step.
+        let csv = std::fs::read_to_string(o.join("curves.csv")).unwrap();
+        let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), 4, "{csv}");
+        let val_loss = rows[0].iter().position(|&c| c == "val_loss").unwrap();
+        let filled: Vec<bool> = rows[1..].iter().map(|r| !r[val_loss].is_empty()).collect();
+        assert_eq!(filled, [false, true, true], "{csv}");
+        assert!(rows[2][val_loss].parse::<f64>().unwrap().is_finite(), "{csv}");
+        assert!(o.join("curves.png").is_file());
     }
+    // Training demos given as held-out ones are refused by their split.
+    let (code, _, err) = kt(&[
+        "train",
+        "--task",
+        "push_buttons",
+        "--demos",
+        d,
+        "--steps",
+        "1",
+        "--validation",
+        d,
+        "--out",
+        root.join("x").to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("train"), "{err}");
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(ckpt.join("checkpoints.json")).unwrap()).unwrap();
     assert_eq!(manifest["checkpoints"]["push_buttons"], "pb_run");

@@ -1,6 +1,7 @@
 //! The training loop: batches drawn per step, checkpoints, and a stop on divergence.
 
-use crate::train::{StepStats, TrainSample, Transporter};
+use crate::curves::{Curves, Row};
+use crate::train::{HeldOut, StepStats, TrainSample, Transporter};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
@@ -28,6 +29,13 @@ pub fn batch_for_step(t: &Transporter, samples: &[TrainSample], step: usize) -> 
         .collect()
 }
 
+/// Held-out samples (keyframes of test-split demos) and how often to evaluate them.
+pub struct Validation<'a> {
+    pub samples: &'a [TrainSample],
+    /// Evaluate every this many steps, and at the last step.
+    pub every: usize,
+}
+
 /// Trains until `t.step` reaches `total_steps`, saving a checkpoint into `out` every
 /// `checkpoint_every` steps and at the end. A step whose loss is not finite stops the run with
 /// an error and saves nothing, so `out` keeps the last good checkpoint. Returns the last
@@ -40,9 +48,25 @@ pub fn fit(
     out: &Path,
     mut on_step: impl FnMut(&StepStats),
 ) -> Result<Option<StepStats>, String> {
+    fit_validated(t, samples, None, total_steps, checkpoint_every, out, |s, _| on_step(s))
+}
+
+/// [`fit`], also keeping the curves (`out/curves.csv` and `.png`, written with each
+/// checkpoint): every step's batch statistics, and the held-out set's on the steps
+/// `validation` asks for, which `on_step` is given too.
+pub fn fit_validated(
+    t: &mut Transporter,
+    samples: &[TrainSample],
+    validation: Option<Validation<'_>>,
+    total_steps: usize,
+    checkpoint_every: usize,
+    out: &Path,
+    mut on_step: impl FnMut(&StepStats, Option<&HeldOut>),
+) -> Result<Option<StepStats>, String> {
     if samples.is_empty() {
         return Err("no training samples".into());
     }
+    let mut curves = Curves::open(out, t.config.levels, t.step)?;
     let mut last = None;
     while t.step < total_steps {
         let batch = batch_for_step(t, samples, t.step);
@@ -56,14 +80,21 @@ pub fn fit(
                 out.display()
             ));
         }
-        on_step(&stats);
+        let held_out = validation
+            .as_ref()
+            .filter(|v| !v.samples.is_empty() && (t.step.is_multiple_of(v.every.max(1)) || t.step == total_steps))
+            .map(|v| t.evaluate(v.samples));
+        on_step(&stats, held_out.as_ref());
+        curves.push(Row { step: t.step, learning_rate: t.config.learning_rate, train: stats.clone(), held_out });
         if checkpoint_every > 0 && t.step % checkpoint_every == 0 && t.step < total_steps {
             t.save(out).map_err(|e| e.to_string())?;
+            curves.write()?;
         }
         last = Some(stats);
     }
     if last.is_some() {
         t.save(out).map_err(|e| e.to_string())?;
+        curves.write()?;
     }
     Ok(last)
 }

@@ -5,6 +5,7 @@
 pub mod act;
 pub mod augment;
 pub mod config;
+pub mod curves;
 pub mod data;
 pub mod fit;
 pub mod manifest;
@@ -17,4 +18,4 @@ pub mod train;
 pub use act::TransporterPolicy;
 pub use config::KeyframeTransporterConfig;
 pub use model::{Choice, Geometry, KeyframeTransporter, Label};
-pub use train::{synthetic_sample, StepStats, TrainSample, Transporter};
+pub use train::{synthetic_sample, HeldOut, StepStats, TrainSample, Transporter};

@@ -37,6 +37,18 @@ pub struct StepStats {
     pub collide_accuracy: f64,
 }
 
+/// Statistics on held-out samples (`Transporter::evaluate`): mean loss, and accuracies per
+/// level (exact, and within one cell and one rotation spacing) and of the two heads.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct HeldOut {
+    pub samples: usize,
+    pub loss: f64,
+    pub level_exact: Vec<f64>,
+    pub level_near: Vec<f64>,
+    pub open_accuracy: f64,
+    pub collide_accuracy: f64,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct CheckpointError(pub String);
 
@@ -137,7 +149,9 @@ impl Transporter {
     }
 
     /// The loss of one sample (teacher-forced), and which levels and heads it got right.
-    fn sample_loss(&self, s: &TrainSample) -> (Tensor<1>, Vec<bool>, bool, bool) {
+    /// The loss of one sample, each level's teacher-forced choice, and whether the open and
+    /// collide heads chose their labels.
+    fn sample_loss(&self, s: &TrainSample) -> (Tensor<1>, Vec<Choice>, bool, bool) {
         let (scene, crop) = self.inputs(s);
         let out: Output = self.model.forward(&self.geometry, scene, crop, Some(&s.label));
         let mut loss: Option<Tensor<1>> = None;
@@ -147,12 +161,12 @@ impl Transporter {
                 Some(l) => l + t,
             })
         };
-        let mut correct = Vec::new();
+        let mut chosen = Vec::new();
         for (l, scores) in out.levels.iter().enumerate() {
             let target =
                 scores.index_of(&s.label.levels[l]).expect("the label is among the candidates of its own parent");
             add(-scores.log_probs.clone().slice([target..target + 1]));
-            correct.push(scores.argmax() == s.label.levels[l]);
+            chosen.push(scores.argmax());
         }
         let (o, c) = (s.label.open as usize, s.label.ignore_collisions as usize);
         add(-out.open.clone().slice([o..o + 1]));
@@ -169,7 +183,44 @@ impl Transporter {
             let err = (burn::tensor::activation::sigmoid(m.clone()) - target).powf_scalar(2.0) * weight;
             add(err.sum() * (self.config.mask_weight as f32 / known));
         }
-        (loss.expect("at least one term"), correct, open_ok, collide_ok)
+        (loss.expect("at least one term"), chosen, open_ok, collide_ok)
+    }
+
+    /// Loss and accuracies on held-out samples, without a gradient step: per level, the
+    /// teacher-forced choice equal to the label, and within one cell of it on every axis with
+    /// a rotation within one grid spacing of the label's.
+    pub fn evaluate(&self, samples: &[TrainSample]) -> HeldOut {
+        let levels = self.config.levels;
+        let mut e = HeldOut {
+            samples: samples.len(),
+            level_exact: vec![0.0; levels],
+            level_near: vec![0.0; levels],
+            ..HeldOut::default()
+        };
+        for s in samples {
+            let (loss, chosen, o, c) = self.sample_loss(s);
+            let value: f32 = loss.into_scalar();
+            e.loss += value as f64;
+            for (l, choice) in chosen.iter().enumerate() {
+                let label = &s.label.levels[l];
+                e.level_exact[l] += (choice == label) as u8 as f64;
+                let grid = &self.geometry.grids[l];
+                let near_cell = choice.cell.iter().zip(label.cell).all(|(&a, b)| a.abs_diff(b) <= 1);
+                let angle =
+                    crate::so3_grid::angle_between(grid.rotations[choice.rotation], grid.rotations[label.rotation]);
+                e.level_near[l] += (near_cell && angle <= grid.spacing() * (1.0 + 1e-9)) as u8 as f64;
+            }
+            e.open_accuracy += o as u8 as f64;
+            e.collide_accuracy += c as u8 as f64;
+        }
+        let n = samples.len().max(1) as f64;
+        e.loss /= n;
+        e.open_accuracy /= n;
+        e.collide_accuracy /= n;
+        for v in e.level_exact.iter_mut().chain(e.level_near.iter_mut()) {
+            *v /= n;
+        }
+        e
     }
 
     /// A bi-equivariant augmentation of `s`: the scene and the action moved by g1, the crop
@@ -215,13 +266,13 @@ impl Transporter {
         let mut level_hits = vec![0usize; self.config.levels];
         let (mut open_hits, mut collide_hits) = (0, 0);
         for s in batch {
-            let (loss, correct, o, c) = self.sample_loss(s);
+            let (loss, chosen, o, c) = self.sample_loss(s);
             total = Some(match total {
                 None => loss,
                 Some(t) => t + loss,
             });
-            for (h, ok) in level_hits.iter_mut().zip(correct) {
-                *h += ok as usize;
+            for ((h, choice), label) in level_hits.iter_mut().zip(&chosen).zip(&s.label.levels) {
+                *h += (choice == label) as usize;
             }
             open_hits += o as usize;
             collide_hits += c as usize;

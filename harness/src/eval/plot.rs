@@ -7,7 +7,7 @@ use std::path::Path;
 /// A sans-serif font for the charts' text, from the system (Debian's fonts-dejavu-core);
 /// plotters needs its metrics to lay text out in both formats. Without one, the charts are
 /// drawn without text.
-fn register_font() -> bool {
+pub fn register_font() -> bool {
     static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *ONCE.get_or_init(|| {
         for p in [
