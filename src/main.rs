@@ -120,6 +120,10 @@ enum Command {
         /// Evaluate the held-out demos every this many steps (and at the last).
         #[arg(long, default_value_t = 50)]
         validate_every: usize,
+        /// PerAct's demo augmentation: every K-th dense frame of a demo is a training sample
+        /// too, towards the keyframe it is on the way to (0: keyframes only).
+        #[arg(long, default_value_t = 0)]
+        demo_augmentation_every: usize,
     },
     /// Evaluate a policy on test episodes and write result tables and plots.
     Eval {
@@ -326,12 +330,25 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Bench { what: BenchWhat::Policy { config, timings, repeats } } => {
             bench_policy(&config, timings, repeats.max(1))
         }
-        Command::Train { task, demos, config, steps, out, resume, seed, skip_bad, validation, validate_every } => {
+        Command::Train {
+            task,
+            demos,
+            config,
+            steps,
+            out,
+            resume,
+            seed,
+            skip_bad,
+            validation,
+            validate_every,
+            demo_augmentation_every,
+        } => {
             if validate_every == 0 {
                 bail!("--validate-every must be at least 1");
             }
             let validation = validation.as_deref().map(|d| (d, validate_every));
-            train(&task, &demos, &config, TrainRun { steps, out: &out, resume, seed, skip_bad, validation })
+            let run = TrainRun { steps, out: &out, resume, seed, skip_bad, validation, demo_augmentation_every };
+            train(&task, &demos, &config, run)
         }
         Command::Bench { what: BenchWhat::Env { episodes, size, task } } => bench_env(episodes.max(1), size, &task),
         Command::Bench { what: BenchWhat::World { plans } } => {
@@ -757,6 +774,8 @@ struct TrainRun<'a> {
     skip_bad: bool,
     /// Held-out demos and how often to evaluate them.
     validation: Option<(&'a std::path::Path, usize)>,
+    /// PerAct's demo augmentation: every k-th dense frame too (0: keyframes only).
+    demo_augmentation_every: usize,
 }
 
 /// The training samples of `task`'s demos of `split` in `demos` (or `demos/TASK`): with the
@@ -768,12 +787,13 @@ fn load_samples(
     task: &str,
     split: harness::demo::Split,
     skip_bad: bool,
+    every: usize,
 ) -> Result<(Vec<policy::TrainSample>, std::path::PathBuf, usize, usize)> {
     let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
     let expected = harness::demo::Expected { task: Some(task.to_string()), split: Some(split) };
     let mut samples = Vec::new();
     let (mut outside, mut bad_files) = (0, 0);
-    for s in harness::demo::SampleStream::open_expecting(&dir, expected)? {
+    for s in harness::demo::SampleStream::open_expecting(&dir, expected)?.with_demo_augmentation(every) {
         let s = match s {
             Ok(s) => s,
             Err(e) if skip_bad => {
@@ -817,10 +837,12 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
         policy::Transporter::new(cfg.clone(), run.seed).map_err(|e| anyhow::anyhow!("config {config}: {e}"))?
     };
     t.task = Some(task.to_string());
-    let (samples, dir, outside, bad_files) = load_samples(&t, demos, task, harness::demo::Split::Train, run.skip_bad)?;
+    let (samples, dir, outside, bad_files) =
+        load_samples(&t, demos, task, harness::demo::Split::Train, run.skip_bad, run.demo_augmentation_every)?;
     let held_out = match run.validation {
         Some((d, every)) => {
-            let (v, vdir, v_outside, v_bad) = load_samples(&t, d, task, harness::demo::Split::Test, run.skip_bad)?;
+            // Keyframes only: the held-out figures measure what the policy is asked at test time.
+            let (v, vdir, v_outside, v_bad) = load_samples(&t, d, task, harness::demo::Split::Test, run.skip_bad, 0)?;
             println!(
                 "{task}: {} held-out samples from {} ({v_outside} outside the scene bounds, {v_bad} bad files skipped), evaluated every {every} steps",
                 v.len(),
@@ -831,9 +853,13 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
         None => None,
     };
     println!(
-        "{task}: {} samples from {} ({outside} keyframes outside the scene bounds skipped, {bad_files} bad files skipped), config {config}",
+        "{task}: {} samples from {} ({outside} outside the scene bounds skipped, {bad_files} bad files skipped{}), config {config}",
         samples.len(),
         dir.display(),
+        match run.demo_augmentation_every {
+            0 => String::new(),
+            k => format!(", every {k}th dense frame a sample too"),
+        }
     );
     if t.step >= run.steps {
         println!("{} is already at step {} (--steps {}): nothing to do", out.display(), t.step, run.steps);

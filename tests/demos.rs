@@ -78,6 +78,40 @@ fn round_trip_keeps_images_and_actions_exactly() {
     }
     let streamed: Vec<_> = SampleStream::open(&dir).unwrap().collect::<Result<_, _>>().unwrap();
     assert_eq!(streamed.len(), samples.len());
+    demo_augmentation_adds_frames_towards_each_keyframe(&back);
+    let augmented: Vec<_> =
+        SampleStream::open(&dir).unwrap().with_demo_augmentation(3).collect::<Result<_, _>>().unwrap();
+    assert_eq!(augmented, back.samples_every(3));
+}
+
+/// PerAct's demo augmentation: every k-th dense frame of a keyframe's motion is a sample
+/// towards that keyframe; k = 1 takes every frame, and a larger k a subset starting at the
+/// keyframe's own start frame.
+fn demo_augmentation_adds_frames_towards_each_keyframe(ep: &harness::demo::Episode) {
+    let keyframes = ep.samples();
+    assert_eq!(ep.samples_every(0), keyframes);
+    let all = ep.samples_every(1);
+    let mut from = 0;
+    let mut expected = 0;
+    for a in &ep.actions {
+        expected += (a.frame - from).max(1);
+        from = a.frame;
+    }
+    assert_eq!(all.len(), expected);
+    assert!(all.len() > 2 * keyframes.len(), "{} dense samples for {} keyframes", all.len(), keyframes.len());
+    for s in &all {
+        let k = keyframes.iter().find(|k| k.index == s.index).unwrap();
+        assert_eq!((&s.action, &s.next_observation, s.reached_pose), (&k.action, &k.next_observation, k.reached_pose));
+        // Taken on the way: at or after the keyframe's start, before its end.
+        let still = k.observation.time == k.next_observation.time;
+        assert!(s.observation.time >= k.observation.time && (s.observation.time < k.next_observation.time || still));
+    }
+    let every3 = ep.samples_every(3);
+    assert!(every3.len() < all.len() && every3.len() >= keyframes.len());
+    for k in &keyframes {
+        let first = every3.iter().find(|s| s.index == k.index).unwrap();
+        assert_eq!(first, k, "each keyframe's own sample comes first");
+    }
 }
 
 #[test]

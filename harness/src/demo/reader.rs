@@ -82,20 +82,31 @@ impl Episode {
     /// One sample per keyframe: from the frame the previous keyframe ended on (the first frame
     /// for the first keyframe) to the frame this one ended on.
     pub fn samples(&self) -> Vec<Sample> {
+        self.samples_every(0)
+    }
+
+    /// [`Episode::samples`], and with `every` k > 0 PerAct's demo augmentation: also every
+    /// k-th dense frame after a keyframe's start frame and before its end, each a sample
+    /// towards the same keyframe (its action, reached pose and next observation).
+    pub fn samples_every(&self, every: usize) -> Vec<Sample> {
         let mut out = Vec::new();
         let mut from = 0usize;
         for a in &self.actions {
             if a.frame >= self.frames.len() || from >= self.frames.len() {
                 break;
             }
-            out.push(Sample {
-                file: self.path.clone(),
-                index: a.index,
-                observation: self.frames[from].observation.clone(),
-                action: a.clone(),
-                reached_pose: self.frames[a.frame].observation.tcp,
-                next_observation: self.frames[a.frame].observation.clone(),
-            });
+            let starts: Vec<usize> =
+                if every > 0 { (from..a.frame.max(from + 1)).step_by(every).collect() } else { vec![from] };
+            for f in starts {
+                out.push(Sample {
+                    file: self.path.clone(),
+                    index: a.index,
+                    observation: self.frames[f].observation.clone(),
+                    action: a.clone(),
+                    reached_pose: self.frames[a.frame].observation.tcp,
+                    next_observation: self.frames[a.frame].observation.clone(),
+                });
+            }
             from = a.frame;
         }
         out
@@ -390,6 +401,8 @@ pub struct SampleStream {
     files: std::vec::IntoIter<PathBuf>,
     pending: std::vec::IntoIter<Sample>,
     expected: Expected,
+    /// PerAct's demo augmentation: every k-th dense frame too (0: keyframes only).
+    every: usize,
 }
 
 impl SampleStream {
@@ -399,7 +412,13 @@ impl SampleStream {
 
     pub fn open_expecting(dir: &Path, expected: Expected) -> Result<Self, DemoError> {
         let files = Self::files(dir)?;
-        Ok(Self { files: files.into_iter(), pending: Vec::new().into_iter(), expected })
+        Ok(Self { files: files.into_iter(), pending: Vec::new().into_iter(), expected, every: 0 })
+    }
+
+    /// Samples every k-th dense frame too ([`Episode::samples_every`]); 0 keeps keyframes only.
+    pub fn with_demo_augmentation(mut self, every: usize) -> Self {
+        self.every = every;
+        self
     }
 
     pub fn files(dir: &Path) -> Result<Vec<PathBuf>, DemoError> {
@@ -432,7 +451,7 @@ impl Iterator for SampleStream {
             }
             let file = self.files.next()?;
             match read_episode(&file).and_then(|ep| self.expected.check(&ep).map(|()| ep)) {
-                Ok(ep) => self.pending = ep.samples().into_iter(),
+                Ok(ep) => self.pending = ep.samples_every(self.every).into_iter(),
                 Err(e) => return Some(Err(e)),
             }
         }
