@@ -879,7 +879,8 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
     let last = policy::fit::fit_validated(&mut t, &samples, validation, run.steps, 100, out, |stats, held| {
         if let Some(h) = held {
             let acc: Vec<String> = h.level_exact.iter().map(|a| format!("{a:.2}")).collect();
-            bar.println(format!("step {}: held-out loss {:.3}, level acc [{}]", stats.step, h.loss, acc.join(" ")));
+            // println on the bar itself prints nothing when the output is not a terminal.
+            bar.suspend(|| println!("step {}: held-out loss {:.3}, level acc [{}]", stats.step, h.loss, acc.join(" ")));
         }
         let acc: Vec<String> = stats.level_accuracy.iter().map(|a| format!("{a:.2}")).collect();
         bar.set_message(format!(

@@ -71,8 +71,8 @@ const SENSOR_BEHIND: f64 = 0.05;
 const SENSOR_BEFORE: f64 = 0.045;
 const MUG_BOUNDARY: Boundary = Boundary::new([-0.263, 0.063], [0.213, 0.377]);
 const SPACING: f64 = 0.10;
-/// The pinch: the tool centre on the wall's middle, this far below the rim (RLBench's grasp
-/// is 2.5 cm below it), and above it before.
+/// The pinch: the tool centre this far below the rim (RLBench's grasp is 2.5 cm below it);
+/// before it, ABOVE_GRIP higher; after it, lifted by LIFT.
 const GRIP_BELOW_RIM: f64 = 0.025;
 /// The pinch closes from this far outside the wall's middle: the open fingers' backs reach
 /// about 60 mm from the tool centre, and the far wall is 62 mm from the near one, so a pinch
