@@ -39,9 +39,16 @@ pub struct KeyframeTransporterConfig {
     pub use_mask: bool,
     #[config(default = true)]
     pub augment: bool,
-    /// Learning rate of Adam.
+    /// Learning rate of Adam (the peak, with a schedule).
     #[config(default = 1e-4)]
     pub learning_rate: f64,
+    /// Steps over which the learning rate rises linearly to `learning_rate` (0: none).
+    #[config(default = 0)]
+    pub warmup_steps: usize,
+    /// After the warm-up, decay the learning rate along a half cosine to 0 at the run's last
+    /// step (`kt train --steps`); off, it stays at `learning_rate`.
+    #[config(default = false)]
+    pub cosine_decay: bool,
     #[config(default = 4)]
     pub batch_size: usize,
 }
@@ -66,6 +73,20 @@ impl KeyframeTransporterConfig {
             "cpu-small" => Some(Self::cpu_small()),
             _ => None,
         }
+    }
+
+    /// The learning rate of the step with index `step` (0 for the first) of a run of `total`
+    /// steps: linear warm-up over `warmup_steps`, then constant or a half-cosine decay that
+    /// would reach 0 one step past the last.
+    pub fn learning_rate_at(&self, step: usize, total: usize) -> f64 {
+        let warm = if step < self.warmup_steps { (step + 1) as f64 / self.warmup_steps as f64 } else { 1.0 };
+        let decay = if self.cosine_decay && total > self.warmup_steps {
+            let progress = step.saturating_sub(self.warmup_steps) as f64 / (total - self.warmup_steps) as f64;
+            0.5 * (1.0 + (std::f64::consts::PI * progress.min(1.0)).cos())
+        } else {
+            1.0
+        };
+        self.learning_rate * warm * decay
     }
 
     /// Translation cells per side at `level`.
@@ -153,6 +174,7 @@ impl KeyframeTransporterConfig {
         }
         within("head_hidden", self.head_hidden, 1, 65536)?;
         within("batch_size", self.batch_size, 1, 4096)?;
+        within("warmup_steps", self.warmup_steps, 0, 10_000_000)?;
         finite("workspace", self.workspace, 0.0, 100.0, true)?;
         finite("mask_weight", self.mask_weight, 0.0, 1e6, false)?;
         finite("learning_rate", self.learning_rate, 0.0, 1.0, true)?;
@@ -255,7 +277,7 @@ impl Kind {
 }
 
 /// Every key of the config file, and the type of its value.
-const KEYS: [(&str, Kind); 15] = [
+const KEYS: [(&str, Kind); 17] = [
     ("levels", Kind::Count),
     ("scene_res", Kind::Count),
     ("workspace", Kind::Number),
@@ -270,8 +292,35 @@ const KEYS: [(&str, Kind); 15] = [
     ("use_mask", Kind::Flag),
     ("augment", Kind::Flag),
     ("learning_rate", Kind::Number),
+    ("warmup_steps", Kind::Count),
+    ("cosine_decay", Kind::Flag),
     ("batch_size", Kind::Count),
 ];
 
 /// Keys without a default.
 const REQUIRED: [&str; 6] = ["levels", "scene_res", "crop_res", "rotation_recursion", "features", "unet_channels"];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_learning_rate_warms_up_then_decays_along_a_half_cosine() {
+        let c = KeyframeTransporterConfig::cpu_small().with_learning_rate(1.0);
+        // Off by default: the same rate at every step.
+        assert!((0..10).all(|s| c.learning_rate_at(s, 10) == 1.0));
+        let w = c.clone().with_warmup_steps(4);
+        let rates: Vec<f64> = (0..6).map(|s| w.learning_rate_at(s, 10)).collect();
+        assert_eq!(rates, [0.25, 0.5, 0.75, 1.0, 1.0, 1.0]);
+        let d = w.with_cosine_decay(true);
+        assert_eq!(d.learning_rate_at(3, 10), 1.0, "the warm-up's last step is at the peak");
+        assert_eq!(d.learning_rate_at(4, 10), 1.0, "the decay starts at the peak");
+        // Half-way through the 6 decay steps, half the peak; the last step above 0.
+        assert!((d.learning_rate_at(7, 10) - 0.5).abs() < 1e-12);
+        let last = d.learning_rate_at(9, 10);
+        assert!(last > 0.0 && (last - 0.5 * (1.0 + (std::f64::consts::PI * 5.0 / 6.0).cos())).abs() < 1e-12);
+        // A warm-up as long as the run leaves nothing to decay; steps past the end stay at 0.
+        assert_eq!(d.learning_rate_at(3, 4), 1.0);
+        assert!(d.learning_rate_at(20, 10).abs() < 1e-12);
+    }
+}

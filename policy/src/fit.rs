@@ -70,10 +70,11 @@ pub fn fit_validated(
     let mut last = None;
     while t.step < total_steps {
         let batch = batch_for_step(t, samples, t.step);
-        let stats = t.train_step(&batch);
+        let learning_rate = t.config.learning_rate_at(t.step, total_steps);
+        let stats = t.train_step_at(&batch, learning_rate);
         if !stats.loss.is_finite() {
             return Err(format!(
-                "step {}: the loss is {} (learning_rate {} diverged); {} keeps its last checkpoint",
+                "step {}: the loss is {} (at learning rate {learning_rate}, of learning_rate {}); {} keeps its last checkpoint",
                 stats.step,
                 stats.loss,
                 t.config.learning_rate,
@@ -85,7 +86,7 @@ pub fn fit_validated(
             .filter(|v| !v.samples.is_empty() && (t.step.is_multiple_of(v.every.max(1)) || t.step == total_steps))
             .map(|v| t.evaluate(v.samples));
         on_step(&stats, held_out.as_ref());
-        curves.push(Row { step: t.step, learning_rate: t.config.learning_rate, train: stats.clone(), held_out });
+        curves.push(Row { step: t.step, learning_rate, train: stats.clone(), held_out });
         if checkpoint_every > 0 && t.step % checkpoint_every == 0 && t.step < total_steps {
             t.save(out).map_err(|e| e.to_string())?;
             curves.write()?;

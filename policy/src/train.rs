@@ -260,8 +260,13 @@ impl Transporter {
         s.clone()
     }
 
-    /// One Adam step on `batch`.
+    /// One Adam step on `batch` at the config's learning rate.
     pub fn train_step(&mut self, batch: &[TrainSample]) -> StepStats {
+        self.train_step_at(batch, self.config.learning_rate)
+    }
+
+    /// One Adam step on `batch` at `learning_rate` (a schedule's value for this step).
+    pub fn train_step_at(&mut self, batch: &[TrainSample], learning_rate: f64) -> StepStats {
         let mut total: Option<Tensor<1>> = None;
         let mut level_hits = vec![0usize; self.config.levels];
         let (mut open_hits, mut collide_hits) = (0, 0);
@@ -281,7 +286,7 @@ impl Transporter {
         let loss = total.expect("a non-empty batch") / n as f32;
         let value: f32 = loss.clone().into_scalar();
         let grads = GradientsParams::from_grads(loss.backward(), &self.model);
-        self.model = self.optimizer.step(self.config.learning_rate, self.model.clone(), grads);
+        self.model = self.optimizer.step(learning_rate, self.model.clone(), grads);
         self.step += 1;
         StepStats {
             step: self.step,

@@ -33,7 +33,7 @@ fn bad_config_values_name_their_key() {
     let dir = scratch("configs");
     let base = json_of(&KeyframeTransporterConfig::cpu_small());
     assert_eq!(load_json(&dir, "ok.json", &base.to_string()).unwrap(), KeyframeTransporterConfig::cpu_small());
-    let cases: [(&str, serde_json::Value, &str); 24] = [
+    let cases: [(&str, serde_json::Value, &str); 26] = [
         ("batch_size", 0.into(), "batch_size is 0"),
         ("head_hidden", 0.into(), "head_hidden is 0"),
         ("unet_channels", serde_json::json!([]), "unet_channels (stages) is 0"),
@@ -58,6 +58,8 @@ fn bad_config_values_name_their_key() {
         ("in_channels", 3.into(), "in_channels is 3"),
         ("scene_res", "big".into(), "key \"scene_res\" is \"big\""),
         ("use_mask", 1.into(), "key \"use_mask\" is 1"),
+        ("warmup_steps", (-3).into(), "key \"warmup_steps\" is -3"),
+        ("cosine_decay", "yes".into(), "key \"cosine_decay\" is \"yes\""),
     ];
     for (key, value, expected) in cases {
         let mut c = base.clone();
@@ -165,6 +167,53 @@ fn weights(t: &Transporter) -> Vec<u32> {
     let mut b = Bits::default();
     t.model.visit(&mut b);
     b.0
+}
+
+#[test]
+fn a_run_with_a_schedule_resumed_after_a_crash_reproduces_an_uninterrupted_run() {
+    // Warm-up over 2 of 4 steps, then the cosine decay: a run that stopped after its step-2
+    // checkpoint and was resumed with the same --steps takes the same steps at the same rates.
+    let config = tiny().with_batch_size(2).with_warmup_steps(2).with_cosine_decay(true);
+    let make = || Transporter::new(config.clone(), 11).unwrap();
+    let samples: Vec<_> = (0..6).map(|i| synthetic_sample(&make(), 500 + i)).collect();
+    let straight_dir = scratch("straight-schedule");
+    let mut straight = make();
+    let mut straight_losses = Vec::new();
+    fit(&mut straight, &samples, 4, 0, &straight_dir, |s| straight_losses.push(s.loss)).unwrap();
+    let csv = std::fs::read_to_string(straight_dir.join("curves.csv")).unwrap();
+    let rates: Vec<f64> = csv.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
+    let peak = config.learning_rate;
+    // Warm-up: a half, then the peak; decay over the last 2: the peak, then half of it.
+    let expected = [peak / 2.0, peak, peak, peak / 2.0];
+    assert_eq!(rates.len(), 4);
+    for (r, e) in rates.iter().zip(expected) {
+        assert!((r - e).abs() < 1e-12 * peak, "{rates:?}");
+    }
+
+    // The crash: the folder as it stood after step 2's checkpoint, copied out during step 3.
+    let run_dir = scratch("crashing-schedule");
+    let crashed = scratch("crashed-schedule");
+    let mut first = make();
+    let mut losses = Vec::new();
+    fit(&mut first, &samples, 4, 2, &run_dir, |s| {
+        if s.step == 3 {
+            for e in std::fs::read_dir(&run_dir).unwrap() {
+                let e = e.unwrap();
+                if e.path().is_file() {
+                    std::fs::copy(e.path(), crashed.join(e.file_name())).unwrap();
+                }
+            }
+        }
+        if s.step <= 2 {
+            losses.push(s.loss);
+        }
+    })
+    .unwrap();
+    let mut resumed = Transporter::load(&crashed, Some(&config)).unwrap();
+    assert_eq!(resumed.step, 2);
+    fit(&mut resumed, &samples, 4, 0, &crashed, |s| losses.push(s.loss)).unwrap();
+    assert_eq!(losses, straight_losses);
+    assert_eq!(weights(&resumed), weights(&straight));
 }
 
 #[test]
