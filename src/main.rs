@@ -957,10 +957,10 @@ fn bench_policy(config: &str, timings: bool, repeats: usize) -> Result<ExitCode>
         let backend = policy::train::backend_name();
         let samples: Vec<_> = (0..cfg.batch_size as u64).map(|i| policy::synthetic_sample(&t, i)).collect();
         eprintln!("timing inference ({repeats} repeats after a warm-up) on {backend}");
-        t.predict(&samples[0].scene, &samples[0].crop);
+        t.predict(&samples[0].scene, &samples[0].crop, samples[0].proprio);
         let start = Instant::now();
         for s in samples.iter().cycle().take(repeats) {
-            t.predict(&s.scene, &s.crop);
+            t.predict(&s.scene, &s.crop, s.proprio);
         }
         let fwd = start.elapsed().as_secs_f64() / repeats as f64;
         eprintln!("timing SGD steps ({repeats} repeats after a warm-up)");

@@ -1,6 +1,6 @@
 //! The trained model as a `harness::policy::Policy`: observation in, keyframe out.
 
-use crate::data::{crop_at, scene_grid};
+use crate::data::{crop_at, proprio, scene_grid, scene_input};
 use crate::train::Transporter;
 use harness::execute::{Keyframe, Motion};
 use harness::observation::Observation;
@@ -17,12 +17,13 @@ impl TransporterPolicy {
     }
 
     /// The next keyframe: the scene voxelized over PerAct's bounds, the in-hand crop at the
-    /// current tool pose, coarse-to-fine argmax, and the open / ignore-collision decisions.
+    /// current tool pose, the gripper state and time, coarse-to-fine argmax, and the open /
+    /// ignore-collision decisions.
     pub fn act(&self, obs: &Observation) -> Keyframe {
         let cfg = &self.transporter.config;
         let grid = scene_grid(obs, cfg.scene_res);
         let crop = crop_at(cfg, &grid, &obs.tcp);
-        let (choices, open, ignore) = self.transporter.predict(&grid.data, &crop);
+        let (choices, open, ignore) = self.transporter.predict(&scene_input(cfg, grid), &crop, proprio(obs));
         let pose =
             self.transporter.choice_pose(choices.last().expect("at least one level"), SCENE_MIN.map(|v| v as f64));
         Keyframe {

@@ -20,13 +20,29 @@ pub struct KeyframeTransporterConfig {
     pub features: usize,
     /// Channels of the U-Net stages, finest first; also fixes the number of stages.
     pub unet_channels: Vec<usize>,
-    /// Input channels of the voxel grids (harness::voxel: RGB, occupancy, offsets).
-    #[config(default = 7)]
+    /// Voxel channels the networks read: RGB and occupancy, the first four of harness::voxel's
+    /// grids. The three offset channels are left out: they are vectors in the world frame, which
+    /// the in-hand crop and the augmentation would have to rotate rather than interpolate.
+    #[config(default = 4)]
     pub in_channels: usize,
+    /// Condition on the gripper's open state (1 open, -1 closed) and the time (RLBench's
+    /// baselines' 1 - i / 24 mapped to [-1, 1] for step i of a 25-step episode): they scale each
+    /// key feature channel of each level by a learned gain, and enter the open / collide head.
+    /// A per-channel gain keeps the key network translation-equivariant; constant input channels
+    /// would not, since the zero padding makes the grid's borders visible in them.
+    #[config(default = true)]
+    pub proprio: bool,
+    /// Downsample the key network with 4^3 kernels (stride 2, padding 1), so that each coarse
+    /// cell's feature is centred on the middle of the fine cells it covers, the centre of the
+    /// translation bin it scores. A 3^3 kernel centres coarse cell i on fine cell 2i, half a fine
+    /// cell off. The query network keeps 3^3 kernels: its cells are centred on the tool centre.
+    #[config(default = true)]
+    pub align_key_cells: bool,
     /// Hidden width of the open / ignore-collision head.
     #[config(default = 256)]
     pub head_hidden: usize,
-    /// Weight of the in-hand mask loss.
+    /// Weight of the in-hand mask loss, the squared error summed over the crop's labelled voxels
+    /// (the paper's sum, not a mean).
     #[config(default = 1.0)]
     pub mask_weight: f64,
     /// Turn every level's rotation grid so that a finest-level rotation is exactly top-down
@@ -165,11 +181,10 @@ impl KeyframeTransporterConfig {
             ));
         }
         within("features", self.features, 1, 1024)?;
-        if self.in_channels != harness::voxel::CHANNELS {
+        if self.in_channels != INPUT_CHANNELS {
             return Err(format!(
-                "in_channels is {}; the voxel grids have {} channels",
-                self.in_channels,
-                harness::voxel::CHANNELS
+                "in_channels is {}; it must be {INPUT_CHANNELS} (RGB and occupancy: the offset channels are not rotated with the crop)",
+                self.in_channels
             ));
         }
         within("head_hidden", self.head_hidden, 1, 65536)?;
@@ -248,6 +263,11 @@ impl<'de> serde::Deserialize<'de> for TopKeys {
     }
 }
 
+/// Voxel channels the networks read: RGB and occupancy.
+pub const INPUT_CHANNELS: usize = 4;
+/// Proprio inputs with `proprio`: gripper state and time.
+pub const PROPRIO_INPUTS: usize = 2;
+
 /// Most coarse-to-fine levels.
 pub const MAX_LEVELS: usize = 4;
 /// Largest scene grid side: twice the paper's 96 (a 192^3 grid of 7 channels is 200 MB).
@@ -277,7 +297,7 @@ impl Kind {
 }
 
 /// Every key of the config file, and the type of its value.
-const KEYS: [(&str, Kind); 17] = [
+const KEYS: [(&str, Kind); 19] = [
     ("levels", Kind::Count),
     ("scene_res", Kind::Count),
     ("workspace", Kind::Number),
@@ -286,6 +306,8 @@ const KEYS: [(&str, Kind); 17] = [
     ("features", Kind::Count),
     ("unet_channels", Kind::Counts),
     ("in_channels", Kind::Count),
+    ("proprio", Kind::Flag),
+    ("align_key_cells", Kind::Flag),
     ("head_hidden", Kind::Count),
     ("mask_weight", Kind::Number),
     ("align_top_down", Kind::Flag),

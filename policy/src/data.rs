@@ -15,9 +15,34 @@ pub fn scene_grid(obs: &Observation, res: usize) -> VoxelGrid {
     VoxelGrid::from_points(&PointCloud::fuse(&obs.images), res, SCENE_MIN, SCENE_MAX)
 }
 
-/// The in-hand crop of a scene grid at the tool pose.
+/// The channels of a grid the networks read (`in_channels`, the first ones: channels are the
+/// outer axis of a grid's data).
+pub fn input_channels(config: &KeyframeTransporterConfig, mut data: Vec<f32>, res: usize) -> Vec<f32> {
+    data.truncate(config.in_channels * res * res * res);
+    data
+}
+
+/// The scene grid's input channels, as the key network reads them.
+pub fn scene_input(config: &KeyframeTransporterConfig, grid: VoxelGrid) -> Vec<f32> {
+    input_channels(config, grid.data, config.scene_res)
+}
+
+/// The in-hand crop of a scene grid at the tool pose, in the networks' input channels.
 pub fn crop_at(config: &KeyframeTransporterConfig, grid: &VoxelGrid, tool: &DPose3) -> Vec<f32> {
-    inhand_crop(grid, tool, config.crop_res, config.cell(config.levels - 1))
+    let crop = inhand_crop(grid, tool, config.crop_res, config.cell(config.levels - 1));
+    input_channels(config, crop, config.crop_res)
+}
+
+/// Episode length of RLBench's protocol, which the time input is scaled by.
+pub const EPISODE_LENGTH: usize = 25;
+
+/// The key network's proprio inputs of an observation: the gripper's open state (1 open, -1
+/// closed) and the time, RLBench's baselines' 1 - i / (25 - 1) mapped to [-1, 1] for step i
+/// (actions taken so far), held at -1 past the 25th step.
+pub fn proprio(obs: &Observation) -> [f32; 2] {
+    let open = if obs.gripper_open { 1.0 } else { -1.0 };
+    let remaining = 1.0 - obs.step as f32 / (EPISODE_LENGTH - 1) as f32;
+    [open, (2.0 * remaining - 1.0).max(-1.0)]
 }
 
 /// Mask labels over the crop: 1 where the crop is occupied at both t and t+1 (it moved with
@@ -59,5 +84,12 @@ pub fn from_demo(t: &Transporter, s: &Sample) -> Option<TrainSample> {
     let min = SCENE_MIN.map(|v| v as f64);
     let label = t.label_for(&s.reached_pose, min, s.action.gripper_open > 0.5, s.action.ignore_collisions)?;
     let mask = cfg.use_mask.then(|| mask_labels(cfg, (&scene, &s.observation.tcp), (&next, &s.next_observation.tcp)));
-    Some(TrainSample { scene: scene.data, crop, label, action: s.reached_pose, mask_labels: mask })
+    Some(TrainSample {
+        scene: scene_input(cfg, scene),
+        crop,
+        proprio: proprio(&s.observation),
+        label,
+        action: s.reached_pose,
+        mask_labels: mask,
+    })
 }

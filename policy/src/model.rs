@@ -1,7 +1,7 @@
 //! The Keyframe Transporter: key and query U-Nets, coarse-to-fine lifted cross-correlation
 //! over translations x HEALPix rotations, and the open / ignore-collision head.
 
-use crate::config::KeyframeTransporterConfig;
+use crate::config::{KeyframeTransporterConfig, PROPRIO_INPUTS};
 use crate::nets::UNet3d;
 use crate::sampling::{rotation_table, SampleTable};
 use crate::so3_grid::So3Grid;
@@ -20,6 +20,8 @@ pub const WINDOW: usize = 6;
 pub struct KeyframeTransporter {
     key: UNet3d,
     query: UNet3d,
+    /// With `proprio`: the gripper state and time to one gain per key feature channel and level.
+    proprio_gain: Option<Linear>,
     head1: Linear,
     head2: Linear,
     head3: Linear,
@@ -218,7 +220,16 @@ impl KeyframeTransporter {
         let taps: Vec<usize> = (0..levels).map(|l| levels - 1 - l).collect();
         let c = config.features;
         Self {
-            key: UNet3d::new(config.in_channels, &config.unet_channels, config.scene_res, c, &taps, false, device),
+            key: UNet3d::new(
+                config.in_channels,
+                &config.unet_channels,
+                config.scene_res,
+                c,
+                &taps,
+                false,
+                config.align_key_cells,
+                device,
+            ),
             query: UNet3d::new(
                 config.in_channels,
                 &config.unet_channels,
@@ -226,25 +237,39 @@ impl KeyframeTransporter {
                 c,
                 &taps,
                 config.use_mask,
+                false,
                 device,
             ),
-            head1: LinearConfig::new(2 * c, config.head_hidden).init(device),
+            proprio_gain: config.proprio.then(|| LinearConfig::new(PROPRIO_INPUTS, levels * c).init(device)),
+            head1: LinearConfig::new(2 * c + if config.proprio { PROPRIO_INPUTS } else { 0 }, config.head_hidden)
+                .init(device),
             head2: LinearConfig::new(config.head_hidden, config.head_hidden).init(device),
             head3: LinearConfig::new(config.head_hidden, 4).init(device),
         }
     }
 
-    /// Key features per level [C, T, T, T], query features per level [C, k, k, k] (already
-    /// multiplied by the mask), and the mask logits.
+    /// Key features per level [C, T, T, T] (scaled by the proprio gains), query features per
+    /// level [C, k, k, k] (already multiplied by the mask), and the mask logits.
     pub fn features(
         &self,
         geo: &Geometry,
         scene: Tensor<4>,
         crop: Tensor<4>,
+        proprio: [f32; 2],
     ) -> (Vec<Tensor<4>>, Vec<Tensor<4>>, Option<Tensor<1>>) {
         let cfg = &geo.config;
         let device = scene.device();
-        let (keys, _) = self.key.forward(scene.unsqueeze::<5>());
+        let (mut keys, _) = self.key.forward(scene.unsqueeze::<5>());
+        if let Some(gain) = &self.proprio_gain {
+            // 1 + a learned linear map: a per-channel scale, the same at every cell.
+            let p = float_tensor(proprio.to_vec(), [1, PROPRIO_INPUTS], &device);
+            let gains = gain.forward(p).reshape([cfg.levels, cfg.features]);
+            for (l, k) in keys.iter_mut().enumerate() {
+                let g = gains.clone().slice([l..l + 1, 0..cfg.features]).reshape([1, cfg.features, 1, 1, 1]) + 1.0;
+                let dims = k.dims();
+                *k = k.clone() * g.expand(dims);
+            }
+        }
         let (mut queries, mask) = self.query.forward(crop.unsqueeze::<5>());
         let mask_logits = mask.map(|m| {
             let n = m.dims().iter().product::<usize>();
@@ -268,13 +293,21 @@ impl KeyframeTransporter {
         (keys, queries, mask_logits)
     }
 
-    /// Scores one sample. `scene` is [in_channels, S, S, S], `crop` [in_channels, Q, Q, Q].
+    /// Scores one sample. `scene` is [in_channels, S, S, S], `crop` [in_channels, Q, Q, Q],
+    /// `proprio` the gripper state and time (read with the config's `proprio`).
     /// With `teacher` the finer levels are built around the label's parents (training);
     /// without, around the previous level's argmax (inference).
-    pub fn forward(&self, geo: &Geometry, scene: Tensor<4>, crop: Tensor<4>, teacher: Option<&Label>) -> Output {
+    pub fn forward(
+        &self,
+        geo: &Geometry,
+        scene: Tensor<4>,
+        crop: Tensor<4>,
+        proprio: [f32; 2],
+        teacher: Option<&Label>,
+    ) -> Output {
         let cfg = &geo.config;
         let device = scene.device();
-        let (keys, queries, mask_logits) = self.features(geo, scene, crop);
+        let (keys, queries, mask_logits) = self.features(geo, scene, crop, proprio);
         let mut levels = Vec::with_capacity(cfg.levels);
         let mut parent: Option<Choice> = None;
         for l in 0..cfg.levels {
@@ -348,7 +381,11 @@ impl KeyframeTransporter {
         let local = finest
             .slice([0..c, chosen[0]..chosen[0] + 1, chosen[1]..chosen[1] + 1, chosen[2]..chosen[2] + 1])
             .reshape([1, c]);
-        let h = relu(self.head1.forward(Tensor::cat(vec![global, local], 1)));
+        let mut head_in = vec![global, local];
+        if self.proprio_gain.is_some() {
+            head_in.push(float_tensor(proprio.to_vec(), [1, PROPRIO_INPUTS], &device));
+        }
+        let h = relu(self.head1.forward(Tensor::cat(head_in, 1)));
         let h = relu(self.head2.forward(h));
         let out = self.head3.forward(h).reshape([4]);
         let open = log_softmax(out.clone().slice([0..2]), 0);

@@ -34,9 +34,55 @@ impl ConvBlock {
     }
 }
 
+/// The stride-2 convolution from one stage to the next coarser one: 4^3 kernels when
+/// `cell_centred` (see [`UNet3d`]), else 3^3; padding 1.
+pub fn downsampling(inputs: usize, outputs: usize, cell_centred: bool, device: &Device) -> Conv3d {
+    let kernel = if cell_centred { 4 } else { 3 };
+    Conv3dConfig::new([inputs, outputs], [kernel; 3])
+        .with_stride([2, 2, 2])
+        .with_padding(PaddingConfig3d::Explicit(1, 1, 1))
+        .init(device)
+}
+
+/// The transposed stride-2 convolution from a stage of `coarse` cells per side back to one of
+/// `fine`, the inverse geometry of [`downsampling`].
+pub fn upsampling(
+    inputs: usize,
+    outputs: usize,
+    fine: usize,
+    coarse: usize,
+    cell_centred: bool,
+    device: &Device,
+) -> ConvTranspose3d {
+    // A transposed 3^3 stride-2 convolution gives 2m - 1 cells, plus one when the finer stage
+    // is even; a transposed 4^3 one gives 2m.
+    let (kernel, extra) = if cell_centred {
+        assert!(
+            fine == 2 * coarse,
+            "a cell-centred U-Net stage of {fine} cells per side over {coarse} is not twice as fine"
+        );
+        (4, 0)
+    } else {
+        (3, fine - (2 * coarse - 1))
+    };
+    ConvTranspose3dConfig::new([inputs, outputs], [kernel; 3])
+        .with_stride([2, 2, 2])
+        .with_padding([1, 1, 1])
+        .with_padding_out([extra; 3])
+        .init(device)
+}
+
 /// Encoder stages at sizes n, ceil(n/2), ...; decoder back up with skip connections; 1x1x1
 /// heads to `features` channels tapped at the requested stages, and optionally a 1-channel
 /// head at the finest stage (the in-hand mask).
+///
+/// Where a coarse cell sits on the fine grid depends on the resampling kernels. With 3^3 kernels
+/// (stride 2, padding 1) coarse cell i is centred on fine cell 2i: right for the query network,
+/// whose odd grids share their centre cell (the tool centre) at every stage. With
+/// `cell_centred`, 4^3 kernels (stride 2, padding 1) centre coarse cell i on the middle of fine
+/// cells 2i and 2i + 1, the cells it covers: right for the key network, whose coarse cells are
+/// translation bins. Cell-centred stages need even sizes (the key grid's side is a multiple
+/// of its total stride).
 #[derive(Module, Debug)]
 pub struct UNet3d {
     enc: Vec<ConvBlock>,
@@ -58,6 +104,7 @@ impl UNet3d {
         features: usize,
         taps: &[usize],
         mask: bool,
+        cell_centred: bool,
         device: &Device,
     ) -> Self {
         let stages = channels.len();
@@ -71,27 +118,13 @@ impl UNet3d {
             let inputs = if s == 0 { in_channels } else { channels[s] };
             enc.push(ConvBlock::new(inputs, channels[s], device));
             if s + 1 < stages {
-                down.push(
-                    Conv3dConfig::new([channels[s], channels[s + 1]], [3, 3, 3])
-                        .with_stride([2, 2, 2])
-                        .with_padding(PaddingConfig3d::Explicit(1, 1, 1))
-                        .init(device),
-                );
+                down.push(downsampling(channels[s], channels[s + 1], cell_centred, device));
             }
         }
         let mut up = Vec::new();
         let mut dec = Vec::new();
         for s in 0..stages.saturating_sub(1) {
-            // Transposed 3x3x3 stride-2 convolution: 2m - 1 cells, plus one when the finer
-            // stage is even.
-            let extra = sizes[s] - (2 * sizes[s + 1] - 1);
-            up.push(
-                ConvTranspose3dConfig::new([channels[s + 1], channels[s]], [3, 3, 3])
-                    .with_stride([2, 2, 2])
-                    .with_padding([1, 1, 1])
-                    .with_padding_out([extra, extra, extra])
-                    .init(device),
-            );
+            up.push(upsampling(channels[s + 1], channels[s], sizes[s], sizes[s + 1], cell_centred, device));
             dec.push(ConvBlock::new(2 * channels[s], channels[s], device));
         }
         let heads = taps.iter().map(|&s| Conv3dConfig::new([channels[s], features], [1, 1, 1]).init(device)).collect();
@@ -123,5 +156,78 @@ impl UNet3d {
             .collect();
         let mask = self.mask.as_ref().map(|m| m.forward(outs[0].clone().expect("finest stage ran")));
         (feats, mask)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fine cells (along x) whose value reaches coarse cell `i` through `layer`, found by
+    /// putting one fine cell at a time to 1: `respond(fine)` is the layer's output.
+    fn support(cells: usize, respond: impl Fn(usize) -> Vec<f32>, zero: &[f32]) -> Vec<usize> {
+        (0..cells).filter(|&f| respond(f).iter().zip(zero).any(|(a, b)| (a - b).abs() > 1e-7)).collect()
+    }
+
+    fn impulse(n: usize, at: usize, device: &Device) -> Tensor<5> {
+        let mut v = vec![0f32; n * n * n];
+        // Along x, in the middle of y and z.
+        v[(at * n + n / 2) * n + n / 2] = 1.0;
+        Tensor::from_data(burn::tensor::TensorData::new(v, [1, 1, n, n, n]), device)
+    }
+
+    /// Coarse cell `i` of the output, as a flat vector over channels, at the middle of y and z.
+    fn cell(t: Tensor<5>, i: usize) -> Vec<f32> {
+        let [_, c, _, m, _] = t.dims();
+        t.slice([0..1, 0..c, i..i + 1, m / 2..m / 2 + 1, m / 2..m / 2 + 1]).into_data().try_to_vec::<f32>().unwrap()
+    }
+
+    fn centre(cells: &[usize]) -> f64 {
+        (cells[0] + cells[cells.len() - 1]) as f64 / 2.0
+    }
+
+    #[test]
+    fn a_cell_centred_downsampling_centres_coarse_cell_i_between_fine_cells_2i_and_2i_plus_1() {
+        let device = Device::flex();
+        let n = 16;
+        for (cell_centred, expected) in [(true, 0.5), (false, 0.0)] {
+            let down = downsampling(1, 3, cell_centred, &device);
+            let zero = down.forward(Tensor::zeros([1, 1, n, n, n], &device));
+            assert_eq!(zero.dims()[2], n / 2, "the stride halves the grid");
+            // Interior cells and both borders: the border's support is cut by the padding.
+            for i in [0usize, 3, 4, n / 2 - 1] {
+                let s = support(n, |f| cell(down.forward(impulse(n, f, &device)), i), &cell(zero.clone(), i));
+                if i == 0 || i == n / 2 - 1 {
+                    assert!(s.contains(&(2 * i)) && s.contains(&(2 * i + 1)), "cell {i}: {s:?}");
+                    continue;
+                }
+                assert_eq!(centre(&s), 2.0 * i as f64 + expected, "cell_centred {cell_centred}, cell {i}: {s:?}");
+                assert_eq!(s.len(), if cell_centred { 4 } else { 3 });
+            }
+        }
+    }
+
+    #[test]
+    fn a_cell_centred_upsampling_spreads_coarse_cell_i_symmetrically_over_its_fine_cells() {
+        let device = Device::flex();
+        let m = 8;
+        for (cell_centred, fine, expected) in [(true, 16, 0.5), (false, 16, 0.0), (false, 15, 0.0)] {
+            let up = upsampling(1, 2, fine, m, cell_centred, &device);
+            let zero = up.forward(Tensor::zeros([1, 1, m, m, m], &device));
+            assert_eq!(zero.dims()[2], fine);
+            let i = 3;
+            // Which fine cells along x (at the middle of y and z, fine cell 2 * (m / 2)) see
+            // coarse cell i.
+            let mid = |t: Tensor<5>, f: usize| {
+                let [_, c, _, _, _] = t.dims();
+                let y = 2 * (m / 2);
+                t.slice([0..1, 0..c, f..f + 1, y..y + 1, y..y + 1]).into_data().try_to_vec::<f32>().unwrap()
+            };
+            let out = up.forward(impulse(m, i, &device));
+            let s: Vec<usize> = (0..fine)
+                .filter(|&f| mid(out.clone(), f).iter().zip(mid(zero.clone(), f)).any(|(a, b)| (a - b).abs() > 1e-7))
+                .collect();
+            assert_eq!(centre(&s), 2.0 * i as f64 + expected, "cell_centred {cell_centred}, fine {fine}: {s:?}");
+        }
     }
 }

@@ -9,7 +9,7 @@ use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 use harness::math::{DPose3, DQuat, DVec3};
-use harness::voxel::{VoxelGrid, CHANNELS, CH_OCCUPANCY, CH_RGB};
+use harness::voxel::{VoxelGrid, CH_OCCUPANCY, CH_RGB};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
@@ -18,8 +18,12 @@ use std::path::{Path, PathBuf};
 /// self-supervised mask labels over the crop (1 moves with the gripper, 0 static, -1 unknown).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainSample {
+    /// The scene grid's `in_channels` channels.
     pub scene: Vec<f32>,
+    /// The in-hand crop's `in_channels` channels.
     pub crop: Vec<f32>,
+    /// Gripper open state and time ([`crate::data::proprio`]); read with the config's `proprio`.
+    pub proprio: [f32; 2],
     pub label: Label,
     /// The target tool pose in the scene grid's frame (world for demos), which `label`
     /// discretizes; augmentation moves it.
@@ -153,7 +157,7 @@ impl Transporter {
     /// collide heads chose their labels.
     fn sample_loss(&self, s: &TrainSample) -> (Tensor<1>, Vec<Choice>, bool, bool) {
         let (scene, crop) = self.inputs(s);
-        let out: Output = self.model.forward(&self.geometry, scene, crop, Some(&s.label));
+        let out: Output = self.model.forward(&self.geometry, scene, crop, s.proprio, Some(&s.label));
         let mut loss: Option<Tensor<1>> = None;
         let mut add = |t: Tensor<1>| {
             loss = Some(match loss.take() {
@@ -177,11 +181,12 @@ impl Transporter {
             let n = labels.len();
             let target: Vec<f32> = labels.iter().map(|&v| v.max(0) as f32).collect();
             let weight: Vec<f32> = labels.iter().map(|&v| if v >= 0 { 1.0 } else { 0.0 }).collect();
-            let known = weight.iter().sum::<f32>().max(1.0);
             let target = Tensor::<1>::from_data(TensorData::new(target, [n]), &self.device);
             let weight = Tensor::<1>::from_data(TensorData::new(weight, [n]), &self.device);
             let err = (burn::tensor::activation::sigmoid(m.clone()) - target).powf_scalar(2.0) * weight;
-            add(err.sum() * (self.config.mask_weight as f32 / known));
+            // The paper's sum over the labelled voxels, not a mean: a crop with more labelled
+            // voxels weighs more.
+            add(err.sum() * self.config.mask_weight as f32);
         }
         (loss.expect("at least one term"), chosen, open_ok, collide_ok)
     }
@@ -255,7 +260,7 @@ impl Transporter {
                 let moved = crate::augment::resample_grid(&two, 2, q, local, cell, &g2.inverse());
                 (0..n).map(|i| if moved[i] > 0.99 { (moved[n + i] > 0.5) as i8 } else { -1 }).collect()
             });
-            return TrainSample { scene, crop, label, action, mask_labels };
+            return TrainSample { scene, crop, proprio: s.proprio, label, action, mask_labels };
         }
         s.clone()
     }
@@ -299,14 +304,14 @@ impl Transporter {
 
     /// Coarse-to-fine inference: the chosen cell and rotation at every level, and the open and
     /// ignore-collision decisions.
-    pub fn predict(&self, scene: &[f32], crop: &[f32]) -> (Vec<Choice>, bool, bool) {
+    pub fn predict(&self, scene: &[f32], crop: &[f32], proprio: [f32; 2]) -> (Vec<Choice>, bool, bool) {
         let model = self.model.valid();
         let plain = self.device.clone().without_autodiff();
-        let c = self.config.in_channels;
         let out = model.forward(
             &self.geometry,
-            tensor4(scene, c, self.config.scene_res, &plain),
-            tensor4(crop, c, self.config.crop_res, &plain),
+            tensor4(scene, self.config.in_channels, self.config.scene_res, &plain),
+            tensor4(crop, self.config.in_channels, self.config.crop_res, &plain),
+            proprio,
             None,
         );
         let choices = out.levels.iter().map(|l| l.argmax()).collect::<Vec<_>>();
@@ -421,6 +426,11 @@ impl Transporter {
             .unwrap_or_default();
         if raw.is_object() && raw.get("align_top_down").is_none() {
             return Err(bad("config.json has no \"align_top_down\": the checkpoint predates the aligned rotation grid (and the label fixes of the same release); train it again".into()));
+        }
+        // Likewise for the inputs: before "proprio" the networks read seven voxel channels, had
+        // no gripper state or time, and the key grid's coarse cells sat half a fine cell off.
+        if raw.is_object() && raw.get("proprio").is_none() {
+            return Err(bad("config.json has no \"proprio\": the checkpoint predates the current inputs (RGB and occupancy only, gripper state and time, cell-centred key grid); train it again".into()));
         }
         let config = KeyframeTransporterConfig::from_json_file(&dir.join("config.json")).map_err(|e| bad(e))?;
         let mut t = Transporter::new(config.clone(), 0).map_err(|e| bad(format!("config.json: {e}")))?;
@@ -570,11 +580,13 @@ pub fn synthetic_sample(t: &Transporter, seed: u64) -> TrainSample {
     let cell = [0, 1, 2].map(|_| rng.random_range(margin..t_res - margin));
     let rotation = rng.random_range(0..t.geometry.grids[l].len());
     let pose = t.choice_pose(&Choice { cell, rotation }, [0.0; 3]);
-    let crop = inhand_crop(&grid, &pose, cfg.crop_res, cfg.cell(l));
+    let crop = crate::data::input_channels(cfg, inhand_crop(&grid, &pose, cfg.crop_res, cfg.cell(l)), cfg.crop_res);
     let label = t.label_for(&pose, [0.0; 3], rng.random_bool(0.5), rng.random_bool(0.5)).expect("inside the workspace");
     let q = cfg.crop_res;
     let mask_labels =
         Some((0..q * q * q).map(|i| if crop[CH_OCCUPANCY * q * q * q + i] > 0.5 { 1 } else { -1 }).collect());
-    debug_assert_eq!(crop.len(), CHANNELS * q * q * q);
-    TrainSample { scene: grid.data, crop, label, action: pose, mask_labels }
+    debug_assert_eq!(crop.len(), cfg.in_channels * q * q * q);
+    let scene = crate::data::input_channels(cfg, grid.data, res);
+    let proprio = [if label.open { 1.0 } else { -1.0 }, rng.random_range(-1.0..=1.0)];
+    TrainSample { scene, crop, proprio, label, action: pose, mask_labels }
 }

@@ -6,7 +6,7 @@ use harness::math::{DPose3, DQuat, DVec3};
 use harness::pointcloud::PointCloud;
 use harness::render::Renderer;
 use harness::voxel::{VoxelGrid, CH_OCCUPANCY, SCENE_MAX, SCENE_MIN};
-use policy::data::{crop_at, mask_labels};
+use policy::data::{crop_at, input_channels, mask_labels};
 use policy::sampling::inhand_crop;
 use policy::{KeyframeTransporterConfig, Transporter};
 use rand::SeedableRng;
@@ -85,13 +85,15 @@ fn augmentation_keeps_the_crop_matching_the_scene_at_the_moved_action() {
             DVec3::splat(0.5),
             DQuat::from_rotation_y(0.4 * trial as f64) * DQuat::from_rotation_z(0.3),
         );
-        let crop = inhand_crop(&grid, &action, config.crop_res, cell);
+        let crop = input_channels(&config, inhand_crop(&grid, &action, config.crop_res, cell), config.crop_res);
         let label = t.label_for(&action, [0.0; 3], true, false).unwrap();
-        let s = policy::TrainSample { scene: grid.data.clone(), crop, label, action, mask_labels: None };
+        let scene = input_channels(&config, grid.data.clone(), res);
+        let s = policy::TrainSample { scene, crop, proprio: [1.0, 1.0], label, action, mask_labels: None };
         let a = t.augment(&s, [0.0; 3], &mut rng);
         assert_ne!(a.action, s.action);
         let mut moved = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);
-        moved.data = a.scene.clone();
+        // The augmented scene holds the input channels, the first ones of a grid.
+        moved.data[..a.scene.len()].copy_from_slice(&a.scene);
         let at_action = inhand_crop(&moved, &a.action, config.crop_res, cell);
         let elsewhere = inhand_crop(
             &moved,
@@ -180,4 +182,20 @@ fn a_flat_static_surface_under_a_gripper_moving_over_it_is_unknown() {
         }
     }
     assert_eq!(labels[(2 * q + 2) * q + 2], 1, "the held block");
+}
+
+#[test]
+fn the_proprio_inputs_are_the_gripper_state_and_rlbench_time() {
+    let world = harness::scenarios::render_scene(0).unwrap();
+    let mut obs = harness::observation::capture(&world, None, &[], 0).unwrap();
+    obs.gripper_open = true;
+    assert_eq!(policy::data::proprio(&obs), [1.0, 1.0]);
+    obs.gripper_open = false;
+    obs.step = 12;
+    assert_eq!(policy::data::proprio(&obs), [-1.0, 0.0]);
+    obs.step = 24;
+    assert_eq!(policy::data::proprio(&obs), [-1.0, -1.0]);
+    // Past the protocol's 25 steps the time stays at its end.
+    obs.step = 40;
+    assert_eq!(policy::data::proprio(&obs), [-1.0, -1.0]);
 }

@@ -33,7 +33,7 @@ fn bad_config_values_name_their_key() {
     let dir = scratch("configs");
     let base = json_of(&KeyframeTransporterConfig::cpu_small());
     assert_eq!(load_json(&dir, "ok.json", &base.to_string()).unwrap(), KeyframeTransporterConfig::cpu_small());
-    let cases: [(&str, serde_json::Value, &str); 26] = [
+    let cases: [(&str, serde_json::Value, &str); 28] = [
         ("batch_size", 0.into(), "batch_size is 0"),
         ("head_hidden", 0.into(), "head_hidden is 0"),
         ("unet_channels", serde_json::json!([]), "unet_channels (stages) is 0"),
@@ -56,6 +56,8 @@ fn bad_config_values_name_their_key() {
         ("workspace", 0.into(), "workspace is 0"),
         ("mask_weight", (-1).into(), "mask_weight is -1"),
         ("in_channels", 3.into(), "in_channels is 3"),
+        ("in_channels", 7.into(), "in_channels is 7; it must be 4"),
+        ("proprio", 1.into(), "key \"proprio\" is 1"),
         ("scene_res", "big".into(), "key \"scene_res\" is \"big\""),
         ("use_mask", 1.into(), "key \"use_mask\" is 1"),
         ("warmup_steps", (-3).into(), "key \"warmup_steps\" is -3"),
@@ -249,23 +251,27 @@ fn resumed_training_reproduces_an_uninterrupted_run() {
 }
 
 #[test]
-fn a_checkpoint_from_before_the_aligned_rotation_grid_is_refused() {
+fn checkpoints_from_before_the_aligned_grid_or_the_current_inputs_are_refused() {
     use sha2::{Digest, Sha256};
-    let dir = scratch("unaligned");
-    let t = Transporter::new(tiny(), 5).unwrap();
-    t.save(&dir).unwrap();
-    Transporter::load(&dir, None).unwrap();
-    // The config file as releases before the key wrote it, its checksum updated so that only
-    // the missing key is wrong.
-    let mut config = json_of(&t.config);
-    config.as_object_mut().unwrap().remove("align_top_down").expect("the key is written");
-    let text = serde_json::to_string_pretty(&config).unwrap();
-    std::fs::write(dir.join("config.json"), &text).unwrap();
-    let sums_path = dir.join("checksums.json");
-    let mut sums: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&sums_path).unwrap()).unwrap();
-    let hex: String = Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
-    sums["config.json"] = serde_json::Value::String(hex);
-    std::fs::write(&sums_path, serde_json::to_string(&sums).unwrap()).unwrap();
-    let e = Transporter::load(&dir, None).err().expect("refused").to_string();
-    assert!(e.contains("align_top_down") && e.contains("train it again"), "{e}");
+    // Each key was added with a change that gives old weights other meanings: the aligned
+    // rotation grid; the inputs (RGB and occupancy, proprio, the cell-centred key grid).
+    for key in ["align_top_down", "proprio"] {
+        let dir = scratch(&format!("before-{key}"));
+        let t = Transporter::new(tiny(), 5).unwrap();
+        t.save(&dir).unwrap();
+        Transporter::load(&dir, None).unwrap();
+        // The config file as releases before the key wrote it, its checksum updated so that
+        // only the missing key is wrong.
+        let mut config = json_of(&t.config);
+        config.as_object_mut().unwrap().remove(key).expect("the key is written");
+        let text = serde_json::to_string_pretty(&config).unwrap();
+        std::fs::write(dir.join("config.json"), &text).unwrap();
+        let sums_path = dir.join("checksums.json");
+        let mut sums: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&sums_path).unwrap()).unwrap();
+        let hex: String = Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
+        sums["config.json"] = serde_json::Value::String(hex);
+        std::fs::write(&sums_path, serde_json::to_string(&sums).unwrap()).unwrap();
+        let e = Transporter::load(&dir, None).err().expect("refused").to_string();
+        assert!(e.contains(key) && e.contains("train it again"), "{e}");
+    }
 }

@@ -21,6 +21,10 @@ fn t4(data: &[f32], c: usize, n: usize, device: &Device) -> Tensor<4> {
     Tensor::from_data(TensorData::new(data.to_vec(), [c, n, n, n]), device)
 }
 
+fn shapes_of(t: &Transporter) -> Vec<(String, Vec<usize>)> {
+    policy::train::param_shapes(&t.model)
+}
+
 fn argmax(v: &[f32]) -> usize {
     v.iter().enumerate().fold((0, f32::NEG_INFINITY), |b, (i, &x)| if x > b.1 { (i, x) } else { b }).0
 }
@@ -80,13 +84,13 @@ fn shifting_the_scene_by_whole_coarse_cells_shifts_the_level_0_argmax() {
     let shift = 4usize;
     let coarse = shift * cfg.translation_res(0) / n;
     for (i, s) in samples.iter().enumerate() {
-        let (choices, _, _) = t.predict(&s.scene, &s.crop);
+        let (choices, _, _) = t.predict(&s.scene, &s.crop, s.proprio);
         let before = choices[0];
         assert_eq!(before, s.label.levels[0], "sample {i} is learned");
         // Towards the middle, so the shifted choice stays away from the borders.
         let dir = if before.cell[0] < cfg.translation_res(0) / 2 { 1i64 } else { -1 };
         let moved = shift_x(&s.scene, cfg.in_channels, n, dir * shift as i64);
-        let (after, _, _) = t.predict(&moved, &s.crop);
+        let (after, _, _) = t.predict(&moved, &s.crop, s.proprio);
         let expected = (before.cell[0] as i64 + dir * coarse as i64) as usize;
         assert_eq!(after[0].rotation, before.rotation, "sample {i}");
         assert_eq!(after[0].cell, [expected, before.cell[1], before.cell[2]], "sample {i}: before {before:?}");
@@ -144,11 +148,11 @@ fn coarse_to_fine_matches_dense_scoring_over_the_final_candidates() {
         let s = synthetic_sample(&t, 10 + seed);
         let scene = t4(&s.scene, cfg.in_channels, cfg.scene_res, &device);
         let crop = t4(&s.crop, cfg.in_channels, cfg.crop_res, &device);
-        let out = model.forward(&t.geometry, scene.clone(), crop.clone(), None);
+        let out = model.forward(&t.geometry, scene.clone(), crop.clone(), s.proprio, None);
         let c2f = out.levels[1].argmax();
         let parent = out.levels[0].argmax();
         // Dense: the final-level kernels for the same candidate rotations over the whole grid.
-        let (keys, queries, _) = model.features(&t.geometry, scene, crop);
+        let (keys, queries, _) = model.features(&t.geometry, scene, crop, s.proprio);
         let rotations = &t.geometry.children[0][parent.rotation];
         let quats: Vec<_> = rotations.iter().map(|&r| t.geometry.grids[1].rotations[r as usize]).collect();
         let kernels = rotate_kernels(queries[1].clone(), &rotation_table(&quats, cfg.kernel_res(1)), &device);
@@ -185,7 +189,7 @@ fn training_on_8_synthetic_samples_reaches_full_accuracy() {
     assert_eq!((stats.open_accuracy, stats.collide_accuracy), (1.0, 1.0), "{stats:?}");
     // Inference agrees: coarse to fine from the argmax, not from the labels.
     for s in samples {
-        let (choices, open, collide) = t.predict(&s.scene, &s.crop);
+        let (choices, open, collide) = t.predict(&s.scene, &s.crop, s.proprio);
         assert_eq!(choices, s.label.levels);
         assert_eq!((open, collide), (s.label.open, s.label.ignore_collisions));
     }
@@ -207,6 +211,7 @@ fn checkpoints_round_trip_and_refuse_other_configs() {
             &tr.geometry,
             t4(&samples[0].scene, cfg.in_channels, cfg.scene_res, &device),
             t4(&samples[0].crop, cfg.in_channels, cfg.crop_res, &device),
+            samples[0].proprio,
             None,
         );
         out.levels[0].log_probs.clone().into_data().try_into_vec().unwrap()
@@ -290,9 +295,9 @@ fn every_unmasked_candidate_is_found_at_its_own_index() {
     for label in border_labels(&t) {
         let scene = t4(&base.scene, c, t.config.scene_res, &device);
         let crop = t4(&base.crop, c, t.config.crop_res, &device);
-        let out = t.model.valid().forward(&t.geometry, scene, crop, Some(&label));
+        let out = t.model.valid().forward(&t.geometry, scene, crop, base.proprio, Some(&label));
         for (l, scores) in out.levels.iter().enumerate() {
-            let log_probs: Vec<f32> = scores.log_probs.clone().into_data().convert::<f32>().to_vec().unwrap();
+            let log_probs: Vec<f32> = scores.log_probs.clone().into_data().convert::<f32>().try_to_vec().unwrap();
             let mut unmasked = 0;
             for (i, cand) in scores.candidates.iter().enumerate() {
                 if log_probs[i] > -1e8 {
@@ -305,4 +310,72 @@ fn every_unmasked_candidate_is_found_at_its_own_index() {
             assert!(log_probs[target] > -1e8, "level {l}: the label {:?} maps to a masked candidate", label.levels[l]);
         }
     }
+}
+
+#[test]
+fn the_key_network_downsamples_cell_centred_and_the_query_network_tool_centred() {
+    let t = Transporter::new(tiny(), 1).unwrap();
+    let shapes = policy::train::param_shapes(&t.model);
+    let kernel = |net: &str| -> Vec<usize> {
+        let (_, shape) = shapes
+            .iter()
+            .find(|(path, shape)| path.starts_with(net) && path.contains("down") && shape.len() == 5)
+            .unwrap_or_else(|| panic!("no downsampling weight in {net}: {shapes:?}"));
+        shape[2..].to_vec()
+    };
+    assert_eq!(kernel("key"), [4, 4, 4]);
+    assert_eq!(kernel("query"), [3, 3, 3]);
+    let unaligned = Transporter::new(tiny().with_align_key_cells(false), 1).unwrap();
+    let shapes = policy::train::param_shapes(&unaligned.model);
+    assert!(shapes.iter().any(|(p, s)| p.starts_with("key") && p.contains("down") && s[2..] == [3, 3, 3]));
+    // Both networks read RGB and occupancy.
+    let first = |net: &str| shapes_of(&t).into_iter().find(|(p, s)| p.starts_with(net) && s.len() == 5).unwrap().1;
+    assert_eq!((first("key")[1], first("query")[1]), (4, 4));
+}
+
+#[test]
+fn the_gripper_state_and_time_reach_the_scores_only_with_proprio() {
+    for proprio in [true, false] {
+        let t = Transporter::new(tiny().with_proprio(proprio), 6).unwrap();
+        let s = synthetic_sample(&t, 31);
+        let device = t.device.clone().without_autodiff();
+        let logits = |p: [f32; 2]| -> Vec<f32> {
+            let out = t.model.valid().forward(
+                &t.geometry,
+                t4(&s.scene, t.config.in_channels, t.config.scene_res, &device),
+                t4(&s.crop, t.config.in_channels, t.config.crop_res, &device),
+                p,
+                None,
+            );
+            let mut v: Vec<f32> = out.levels[0].log_probs.clone().into_data().try_into_vec().unwrap();
+            v.extend(out.open.into_data().try_into_vec::<f32>().unwrap());
+            v
+        };
+        let base = logits([1.0, 1.0]);
+        for other in [[-1.0, 1.0], [1.0, -1.0]] {
+            let moved = logits(other);
+            let change = base.iter().zip(&moved).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+            if proprio {
+                assert!(change > 1e-4, "{other:?} changes the scores by only {change}");
+            } else {
+                assert_eq!(change, 0.0, "without proprio, {other:?} changed the scores");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_mask_loss_is_summed_over_the_labelled_voxels() {
+    let t = Transporter::new(tiny(), 7).unwrap();
+    let base = synthetic_sample(&t, 41);
+    let n = t.config.crop_res.pow(3);
+    let with = |label: i8| TrainSample { mask_labels: Some(vec![label; n]), ..base.clone() };
+    let loss = |s: TrainSample| t.evaluate(&[s]).loss;
+    let unlabelled = loss(with(-1));
+    // Every voxel labelled 0, then every voxel labelled 1: per voxel the two errors are
+    // s^2 and (1 - s)^2, at least 1/2 together, so the two mask terms add to at least n / 2
+    // under a sum (a mean would give at least 1/2).
+    let both = (loss(with(0)) - unlabelled) + (loss(with(1)) - unlabelled);
+    assert!(both >= 0.5 * n as f64 - 1e-3, "mask terms {both} over {n} voxels");
+    assert!(both <= n as f64 + 1e-3, "mask terms {both} over {n} voxels");
 }
