@@ -858,7 +858,7 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
         dir.display(),
         match run.demo_augmentation_every {
             0 => String::new(),
-            k => format!(", every {k}th dense frame a sample too"),
+            k => format!(", every {k}-th dense frame a sample too"),
         }
     );
     if t.step >= run.steps {

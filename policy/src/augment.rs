@@ -4,6 +4,26 @@
 use harness::math::{DPose3, DQuat, DVec3};
 use rand::Rng;
 
+/// Turns the offset vectors of a channel-major grid (`channels` x n3, the three offset channels
+/// from `harness::voxel::CH_OFFSET` on, when the grid has them) by `rotation`: a grid resampled
+/// under a rotation holds its points' offsets in the old axes until they are turned too.
+pub fn rotate_offsets(data: &mut [f32], channels: usize, n3: usize, rotation: DQuat) {
+    use harness::voxel::CH_OFFSET;
+    if channels < CH_OFFSET + 3 {
+        return;
+    }
+    let (_, tail) = data.split_at_mut(CH_OFFSET * n3);
+    let (ox, rest) = tail.split_at_mut(n3);
+    let (oy, rest) = rest.split_at_mut(n3);
+    let oz = &mut rest[..n3];
+    for i in 0..n3 {
+        let v = rotation * DVec3::new(ox[i] as f64, oy[i] as f64, oz[i] as f64);
+        ox[i] = v.x as f32;
+        oy[i] = v.y as f32;
+        oz[i] = v.z as f32;
+    }
+}
+
 /// Trilinear resampling of a channel-major grid (`channels` x n^3) whose cell centres sit at
 /// `origin + (i + 0.5) * cell` (per axis): the new grid at point x takes the old one at
 /// `new_to_old * x`, zero outside.

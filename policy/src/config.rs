@@ -20,10 +20,11 @@ pub struct KeyframeTransporterConfig {
     pub features: usize,
     /// Channels of the U-Net stages, finest first; also fixes the number of stages.
     pub unet_channels: Vec<usize>,
-    /// Voxel channels the networks read: RGB and occupancy, the first four of harness::voxel's
-    /// grids. The three offset channels are left out: they are vectors in the world frame, which
-    /// the in-hand crop and the augmentation would have to rotate rather than interpolate.
-    #[config(default = 4)]
+    /// Voxel channels the networks read, the first ones of harness::voxel's grids: 7 is RGB,
+    /// occupancy and the points' mean offset from the voxel centre (a vector, which the in-hand
+    /// crop turns into the gripper frame and the augmentation turns with the grid); 4 leaves
+    /// the offsets out.
+    #[config(default = 7)]
     pub in_channels: usize,
     /// Condition on the gripper's open state (1 open, -1 closed) and the time (RLBench's
     /// baselines' 1 - i / 24 mapped to [-1, 1] for step i of a 25-step episode): they scale each
@@ -181,9 +182,9 @@ impl KeyframeTransporterConfig {
             ));
         }
         within("features", self.features, 1, 1024)?;
-        if self.in_channels != INPUT_CHANNELS {
+        if !INPUT_CHANNELS.contains(&self.in_channels) {
             return Err(format!(
-                "in_channels is {}; it must be {INPUT_CHANNELS} (RGB and occupancy: the offset channels are not rotated with the crop)",
+                "in_channels is {}; it must be 7 (RGB, occupancy, offsets) or 4 (RGB, occupancy)",
                 self.in_channels
             ));
         }
@@ -263,8 +264,8 @@ impl<'de> serde::Deserialize<'de> for TopKeys {
     }
 }
 
-/// Voxel channels the networks read: RGB and occupancy.
-pub const INPUT_CHANNELS: usize = 4;
+/// The voxel channels a config may read: RGB, occupancy and offsets, or RGB and occupancy.
+pub const INPUT_CHANNELS: [usize; 2] = [harness::voxel::CHANNELS, 4];
 /// Proprio inputs with `proprio`: gripper state and time.
 pub const PROPRIO_INPUTS: usize = 2;
 

@@ -54,7 +54,8 @@ pub fn rotation_table(rotations: &[Quat], k: usize) -> SampleTable {
 
 /// The in-hand observation: the scene grid resampled (trilinear, zero outside) at the centres
 /// of a `q`^3 cube of `voxel`-sized cells centred at the tool centre `tool`, axes along the
-/// gripper frame. Channel-major, like `VoxelGrid`.
+/// gripper frame, the offset channels turned into the gripper frame too. Channel-major, like
+/// `VoxelGrid`.
 pub fn inhand_crop(grid: &VoxelGrid, tool: &DPose3, q: usize, voxel: f64) -> Vec<f32> {
     let res = grid.res;
     let s = grid.voxel_size();
@@ -84,6 +85,8 @@ pub fn inhand_crop(grid: &VoxelGrid, tool: &DPose3, q: usize, voxel: f64) -> Vec
             }
         }
     }
+    // The offsets, world vectors, in the gripper frame like the cells they describe.
+    crate::augment::rotate_offsets(&mut out, CHANNELS, q * q * q, tool.rotation.inverse());
     out
 }
 

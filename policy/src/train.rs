@@ -241,7 +241,7 @@ impl Transporter {
             let Some(label) = self.label_for(&action, origin, s.label.open, s.label.ignore_collisions) else {
                 continue;
             };
-            let scene = crate::augment::resample_grid(
+            let mut scene = crate::augment::resample_grid(
                 &s.scene,
                 c,
                 cfg.scene_res,
@@ -249,10 +249,13 @@ impl Transporter {
                 cfg.cell(cfg.levels - 1),
                 &g1.inverse(),
             );
+            crate::augment::rotate_offsets(&mut scene, c, cfg.scene_res.pow(3), g1.rotation);
             let q = cfg.crop_res;
             let cell = cfg.cell(cfg.levels - 1);
             let local = [-(q as f64) * cell / 2.0; 3];
-            let crop = crate::augment::resample_grid(&s.crop, c, q, local, cell, &g2.inverse());
+            let mut crop = crate::augment::resample_grid(&s.crop, c, q, local, cell, &g2.inverse());
+            // Resampling moves the cells; their offset vectors turn with them.
+            crate::augment::rotate_offsets(&mut crop, c, q * q * q, g2.rotation);
             let mask_labels = s.mask_labels.as_ref().map(|labels| {
                 let n = labels.len();
                 let mut two: Vec<f32> = labels.iter().map(|&v| (v >= 0) as u8 as f32).collect();

@@ -5,7 +5,7 @@ use harness::camera::rlbench_cameras;
 use harness::math::{DPose3, DQuat, DVec3};
 use harness::pointcloud::PointCloud;
 use harness::render::Renderer;
-use harness::voxel::{VoxelGrid, CH_OCCUPANCY, SCENE_MAX, SCENE_MIN};
+use harness::voxel::{VoxelGrid, CH_OCCUPANCY, CH_OFFSET, SCENE_MAX, SCENE_MIN};
 use policy::data::{crop_at, input_channels, mask_labels};
 use policy::sampling::inhand_crop;
 use policy::{KeyframeTransporterConfig, Transporter};
@@ -67,6 +67,7 @@ fn augmentation_keeps_the_crop_matching_the_scene_at_the_moved_action() {
     let res = config.scene_res;
     let n = res * res * res;
     let occupancy = |v: &[f32]| v[CH_OCCUPANCY * 729..(CH_OCCUPANCY + 1) * 729].to_vec();
+    let offsets = |v: &[f32]| v[CH_OFFSET * 729..(CH_OFFSET + 3) * 729].to_vec();
     for trial in 0..5 {
         // Boxes clustered around the middle of the workspace, where the action is.
         let mut grid = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);
@@ -76,7 +77,12 @@ fn augmentation_keeps_the_crop_matching_the_scene_at_the_moved_action() {
             for x in lo[0]..lo[0] + size[0] {
                 for y in lo[1]..lo[1] + size[1] {
                     for z in lo[2]..lo[2] + size[2] {
-                        grid.data[CH_OCCUPANCY * n + (x * res + y) * res + z] = 1.0;
+                        let i = (x * res + y) * res + z;
+                        grid.data[CH_OCCUPANCY * n + i] = 1.0;
+                        // One offset vector per voxel, varying over the grid.
+                        grid.data[(CH_OFFSET) * n + i] = 0.3;
+                        grid.data[(CH_OFFSET + 1) * n + i] = 0.1 * (x as f32 - 15.0);
+                        grid.data[(CH_OFFSET + 2) * n + i] = -0.2;
                     }
                 }
             }
@@ -107,6 +113,9 @@ fn augmentation_keeps_the_crop_matching_the_scene_at_the_moved_action() {
             good > 0.75 && good > bad + 0.2,
             "trial {trial}: match {good:.2} at the moved action, {bad:.2} elsewhere"
         );
+        // The offset vectors agree too: turned with the scene by g1 and with the crop by g2.
+        let good = normalized_dot(&offsets(&at_action), &offsets(&a.crop));
+        assert!(good > 0.75, "trial {trial}: offsets match {good:.2} at the moved action");
         assert_eq!(Some(a.label.clone()), t.label_for(&a.action, [0.0; 3], true, false));
     }
 }
@@ -198,4 +207,33 @@ fn the_proprio_inputs_are_the_gripper_state_and_rlbench_time() {
     // Past the protocol's 25 steps the time stays at its end.
     obs.step = 40;
     assert_eq!(policy::data::proprio(&obs), [-1.0, -1.0]);
+}
+
+#[test]
+fn the_in_hand_crop_holds_the_offsets_in_the_gripper_frame() {
+    let res = 16;
+    let n = res * res * res;
+    let mut grid = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);
+    let cell = 1.0 / res as f64;
+    // One occupied voxel whose points sit towards world +x.
+    let v = [9usize, 7, 8];
+    let i = (v[0] * res + v[1]) * res + v[2];
+    grid.data[CH_OCCUPANCY * n + i] = 1.0;
+    grid.data[CH_OFFSET * n + i] = 0.3;
+    // The tool one voxel below it along world y, turned a quarter about world z: the gripper's
+    // +x is world +y, so the voxel is the crop cell at gripper +x and world +x is gripper -y.
+    let centre = |a: usize| (a as f64 + 0.5) * cell;
+    let tool = DPose3::from_parts(
+        DVec3::new(centre(v[0]), centre(v[1] - 1), centre(v[2])),
+        DQuat::from_rotation_z(std::f64::consts::FRAC_PI_2),
+    );
+    let q = 5;
+    let crop = inhand_crop(&grid, &tool, q, cell);
+    let q3 = q * q * q;
+    let at = (3 * q + 2) * q + 2;
+    assert!((crop[CH_OCCUPANCY * q3 + at] - 1.0).abs() < 1e-4, "the voxel is at gripper +x");
+    let offset = [0, 1, 2].map(|a| crop[(CH_OFFSET + a) * q3 + at]);
+    for (got, want) in offset.iter().zip([0.0, -0.3, 0.0]) {
+        assert!((got - want).abs() < 1e-4, "offset {offset:?} in the gripper frame, expected [0, -0.3, 0]");
+    }
 }

@@ -56,7 +56,7 @@ fn bad_config_values_name_their_key() {
         ("workspace", 0.into(), "workspace is 0"),
         ("mask_weight", (-1).into(), "mask_weight is -1"),
         ("in_channels", 3.into(), "in_channels is 3"),
-        ("in_channels", 7.into(), "in_channels is 7; it must be 4"),
+        ("in_channels", 5.into(), "in_channels is 5; it must be 7"),
         ("proprio", 1.into(), "key \"proprio\" is 1"),
         ("scene_res", "big".into(), "key \"scene_res\" is \"big\""),
         ("use_mask", 1.into(), "key \"use_mask\" is 1"),

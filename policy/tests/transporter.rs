@@ -328,9 +328,9 @@ fn the_key_network_downsamples_cell_centred_and_the_query_network_tool_centred()
     let unaligned = Transporter::new(tiny().with_align_key_cells(false), 1).unwrap();
     let shapes = policy::train::param_shapes(&unaligned.model);
     assert!(shapes.iter().any(|(p, s)| p.starts_with("key") && p.contains("down") && s[2..] == [3, 3, 3]));
-    // Both networks read RGB and occupancy.
+    // Both networks read RGB, occupancy and offsets.
     let first = |net: &str| shapes_of(&t).into_iter().find(|(p, s)| p.starts_with(net) && s.len() == 5).unwrap().1;
-    assert_eq!((first("key")[1], first("query")[1]), (4, 4));
+    assert_eq!((first("key")[1], first("query")[1]), (7, 7));
 }
 
 #[test]
