@@ -7,6 +7,7 @@ pub mod augment;
 pub mod config;
 pub mod curves;
 pub mod data;
+pub mod fast_conv;
 pub mod fit;
 pub mod manifest;
 pub mod model;

@@ -2,6 +2,7 @@
 //! over translations x HEALPix rotations, and the open / ignore-collision head.
 
 use crate::config::{KeyframeTransporterConfig, PROPRIO_INPUTS};
+use crate::fast_conv::conv3d_stride1;
 use crate::nets::UNet3d;
 use crate::sampling::{rotation_table, SampleTable};
 use crate::so3_grid::So3Grid;
@@ -179,8 +180,7 @@ pub fn rotate_kernels(q: Tensor<4>, table: &SampleTable, device: &Device) -> Ten
 /// output channels are the rotations). Logit index = rotation * T^3 + cell.
 pub fn correlate_dense(key: Tensor<4>, kernels: Tensor<5>) -> Tensor<1> {
     let [_, _, k, _, _] = kernels.dims();
-    let p = k / 2;
-    let out = conv3d(key.unsqueeze::<5>(), kernels, None, ConvOptions::new([1, 1, 1], [p, p, p], [1, 1, 1], 1));
+    let out = conv3d_stride1(key.unsqueeze::<5>(), kernels, None, k / 2);
     let n = out.dims().iter().product::<usize>();
     out.reshape([n])
 }
@@ -202,7 +202,7 @@ pub fn correlate_window(key: Tensor<4>, kernels: Tensor<5>, start: [i64; 3]) -> 
         s..s + span
     };
     let region = padded.slice([0..c, r(0), r(1), r(2)]);
-    let out = conv3d(region.unsqueeze::<5>(), kernels, None, ConvOptions::new([1, 1, 1], [0, 0, 0], [1, 1, 1], 1));
+    let out = conv3d_stride1(region.unsqueeze::<5>(), kernels, None, 0);
     let n = out.dims().iter().product::<usize>();
     out.reshape([n])
 }

@@ -1,5 +1,6 @@
 //! The 3D U-Net used for both the key (scene) and the query (in-hand) network.
 
+use crate::fast_conv::conv3d_stride1;
 use burn::module::Module;
 use burn::nn::conv::{Conv3d, Conv3dConfig, ConvTranspose3d, ConvTranspose3dConfig};
 use burn::nn::{InstanceNorm, InstanceNormConfig, PaddingConfig3d};
@@ -29,9 +30,14 @@ impl ConvBlock {
     }
 
     fn forward(&self, x: Tensor<5>) -> Tensor<5> {
-        let x = leaky_relu(self.norm1.forward(self.conv1.forward(x)), SLOPE);
-        leaky_relu(self.norm2.forward(self.conv2.forward(x)), SLOPE)
+        let x = leaky_relu(self.norm1.forward(same(&self.conv1, x)), SLOPE);
+        leaky_relu(self.norm2.forward(same(&self.conv2, x)), SLOPE)
     }
+}
+
+/// `conv` (3^3, stride 1, padding 1) through [`conv3d_stride1`], whose backward pass is the fast one.
+fn same(conv: &Conv3d, x: Tensor<5>) -> Tensor<5> {
+    conv3d_stride1(x, conv.weight.val(), conv.bias.as_ref().map(|b| b.val()), 1)
 }
 
 /// The stride-2 convolution from one stage to the next coarser one: 4^3 kernels when
