@@ -858,7 +858,7 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
         dir.display(),
         match run.demo_augmentation_every {
             0 => String::new(),
-            k => format!(", every {k}-th dense frame a sample too"),
+            k => format!(", a sample every {k} dense frames too"),
         }
     );
     if t.step >= run.steps {
@@ -913,6 +913,27 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
     Ok(ExitCode::SUCCESS)
 }
 
+/// Median and minimum wall time (s) of `repeats` calls of `f` (given the call's index): on a
+/// shared machine the mean follows whatever else runs, the median and the minimum much less.
+struct RepeatTimes {
+    median: f64,
+    min: f64,
+}
+
+fn repeat_times(repeats: usize, mut f: impl FnMut(usize)) -> RepeatTimes {
+    let mut times: Vec<f64> = (0..repeats.max(1))
+        .map(|i| {
+            let start = Instant::now();
+            f(i);
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let mid = times.len() / 2;
+    let median = if times.len() % 2 == 1 { times[mid] } else { (times[mid - 1] + times[mid]) / 2.0 };
+    RepeatTimes { median, min: times[0] }
+}
+
 fn bench_policy(config: &str, timings: bool, repeats: usize) -> Result<ExitCode> {
     let cfg = policy_config(config)?;
     let mut t = policy::Transporter::new(cfg.clone(), 0).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -958,27 +979,24 @@ fn bench_policy(config: &str, timings: bool, repeats: usize) -> Result<ExitCode>
         let samples: Vec<_> = (0..cfg.batch_size as u64).map(|i| policy::synthetic_sample(&t, i)).collect();
         eprintln!("timing inference ({repeats} repeats after a warm-up) on {backend}");
         t.predict(&samples[0].scene, &samples[0].crop, samples[0].proprio);
-        let start = Instant::now();
-        for s in samples.iter().cycle().take(repeats) {
+        let fwd = repeat_times(repeats, |i| {
+            let s = &samples[i % samples.len()];
             t.predict(&s.scene, &s.crop, s.proprio);
-        }
-        let fwd = start.elapsed().as_secs_f64() / repeats as f64;
+        });
         eprintln!("timing SGD steps ({repeats} repeats after a warm-up)");
         t.train_step(&samples);
-        let start = Instant::now();
-        for _ in 0..repeats {
+        let step = repeat_times(repeats, |_| {
             t.train_step(&samples);
-        }
-        let step = start.elapsed().as_secs_f64() / repeats as f64;
+        });
         rows.push(harness::bench::BenchRow {
             name: "inference (one observation)".into(),
-            value: format!("{:.1} ms", fwd * 1e3),
-            detail: backend.into(),
+            value: format!("{:.1} ms", fwd.median * 1e3),
+            detail: format!("median of {repeats}; min {:.1} ms; {backend}", fwd.min * 1e3),
         });
         rows.push(harness::bench::BenchRow {
             name: format!("SGD step, batch {}", cfg.batch_size),
-            value: format!("{:.1} ms", step * 1e3),
-            detail: format!("forward, backward, Adam; {backend}"),
+            value: format!("{:.1} ms", step.median * 1e3),
+            detail: format!("median of {repeats}; min {:.1} ms; forward, backward, Adam; {backend}", step.min * 1e3),
         });
         if let Some(peak) = peak_resident_bytes() {
             rows.push(harness::bench::BenchRow {
