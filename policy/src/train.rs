@@ -430,10 +430,11 @@ impl Transporter {
         if raw.is_object() && raw.get("align_top_down").is_none() {
             return Err(bad("config.json has no \"align_top_down\": the checkpoint predates the aligned rotation grid (and the label fixes of the same release); train it again".into()));
         }
-        // Likewise for the inputs: before "proprio" the networks read seven voxel channels, had
-        // no gripper state or time, and the key grid's coarse cells sat half a fine cell off.
+        // Likewise for the inputs: before "proprio" the networks had no gripper state or time,
+        // read the offset channels unturned, and the key grid's coarse cells sat half a fine
+        // cell off.
         if raw.is_object() && raw.get("proprio").is_none() {
-            return Err(bad("config.json has no \"proprio\": the checkpoint predates the current inputs (RGB and occupancy only, gripper state and time, cell-centred key grid); train it again".into()));
+            return Err(bad("config.json has no \"proprio\": the checkpoint predates the current inputs (gripper state and time, offsets in the gripper frame, cell-centred key grid); train it again".into()));
         }
         let config = KeyframeTransporterConfig::from_json_file(&dir.join("config.json")).map_err(|e| bad(e))?;
         let mut t = Transporter::new(config.clone(), 0).map_err(|e| bad(format!("config.json: {e}")))?;
