@@ -90,10 +90,14 @@ impl Backward<Flex, 2> for Conv3dStride1 {
     }
 }
 
-fn contiguous(t: &FlexTensor) -> Vec<f32> {
+/// The tensor's values in row-major order: borrowed when it is contiguous already (the usual
+/// case on this path), copied only when it is a strided view.
+fn contiguous(t: &FlexTensor) -> std::borrow::Cow<'_, [f32]> {
     match t.as_slice::<f32>() {
-        Some(s) => s.to_vec(),
-        None => t.to_contiguous().as_slice::<f32>().expect("contiguous f32 after to_contiguous").to_vec(),
+        Some(s) => std::borrow::Cow::Borrowed(s),
+        None => std::borrow::Cow::Owned(
+            t.to_contiguous().as_slice::<f32>().expect("contiguous f32 after to_contiguous").to_vec(),
+        ),
     }
 }
 
@@ -143,7 +147,7 @@ fn weight_grad(x: &FlexTensor, grad: &FlexTensor, w_dims: &[usize; 5], padding: 
                 let n = (z1 - z0) * oh * ow;
                 // Every element is written below, so the buffer is reused as it is.
                 cols.resize(rows * n, 0.0);
-                im2col_rows(&mut cols[..rows * n], xb, [c, d, h, wd], [kd, kh, kw], [z0, z1, oh, ow], padding);
+                im2col_rows(&mut cols[..rows * n], xb, [d, h, wd], [kd, kh, kw], [z0, z1, oh, ow], padding);
                 // dw^T [rows, O] (+)= cols [rows, n] x g^T [n, O], where g^T's column j is the
                 // output gradient of channel j over this block's cells.
                 // SAFETY: dst covers o * rows elements (rows x O with row stride 1 and column
@@ -192,13 +196,12 @@ thread_local! {
 fn im2col_rows(
     cols: &mut [f32],
     x: &[f32],
-    [c, d, h, w]: [usize; 4],
+    [d, h, w]: [usize; 3],
     [kd, kh, kw]: [usize; 3],
     [z0, z1, oh, ow]: [usize; 4],
     p: usize,
 ) {
     let n = (z1 - z0) * oh * ow;
-    let _ = c;
     cols.par_chunks_mut(n).enumerate().for_each(|(r, row)| {
         let e = r % kw;
         let bb = (r / kw) % kh;
