@@ -10,11 +10,48 @@ pub struct Vertex {
     pub normal: [f32; 3],
 }
 
-/// Segments around a circle: the chord error stays under 0.2 mm for radii up to 8 cm, which
-/// keeps rendered depth within the 1 mm the tests allow. Spheres use coarser rings (under
-/// 0.5 mm for the same radii): they are most of the triangles.
-const SEGMENTS: usize = 48;
-const RINGS: usize = 12;
+/// How far (m) any point of a facet may lie inside the round surface it stands for: it bounds
+/// the rendered depth's error from tessellation. The camera tests allow 1 mm per pixel; at
+/// 0.75 mm the agreement fell to 99.4% on one view, at 0.5 mm it stays at 99.8% or more.
+pub const SURFACE_TOLERANCE: f64 = 0.0005;
+/// Bounds on the segments around a circle: small radii still look round, large ones stay cheap.
+const MIN_SEGMENTS: usize = 12;
+const MAX_SEGMENTS: usize = 96;
+
+/// Segments around a cylinder of `radius`: the fewest whose flat side facets stay within
+/// [`SURFACE_TOLERANCE`] of it. Triangles are what a software rasteriser spends its time on: a
+/// fixed 48 segments gave a 6 cm capsule 1,248 of them.
+pub fn cylinder_segments(radius: f64) -> usize {
+    // A chord spanning angle a lies r (1 - cos(a / 2)) inside the circle at its middle.
+    round_segments(radius, 2.0)
+}
+
+/// Segments around (and twice the rings from pole to pole of) a sphere of `radius`. A facet
+/// spans as many degrees of latitude as of longitude, so at the equator it is a square of side
+/// a whose corners are a / sqrt(2) from its middle: its middle lies r (1 - cos(a / sqrt(2)))
+/// inside the sphere, deeper than a cylinder facet of the same a.
+pub fn sphere_segments(radius: f64) -> usize {
+    round_segments(radius, std::f64::consts::SQRT_2)
+}
+
+/// The fewest segments for which r (1 - cos(a / k)) stays within the tolerance, rounded up to
+/// a multiple of 4 (so the outline is symmetric about both axes and a sphere has a whole
+/// number of rings per hemisphere).
+fn round_segments(radius: f64, k: f64) -> usize {
+    if !(radius > SURFACE_TOLERANCE) {
+        return MIN_SEGMENTS;
+    }
+    let widest = k * (1.0 - SURFACE_TOLERANCE / radius).acos();
+    let n = (std::f64::consts::TAU / widest).ceil() as usize;
+    (n.div_ceil(4) * 4).clamp(MIN_SEGMENTS, MAX_SEGMENTS)
+}
+
+/// Whether every triangle [`tessellate`] gives for `g` winds counter-clockwise seen from
+/// outside, so back faces may be culled. True for the primitives, which are built that way;
+/// a mesh file's winding is whatever its author left, so meshes are drawn two-sided.
+pub fn outward_wound(g: &Geometry) -> bool {
+    !matches!(g, Geometry::Mesh { .. })
+}
 
 fn v(p: [f32; 3], n: [f32; 3]) -> Vertex {
     Vertex { position: p, normal: n }
@@ -29,10 +66,11 @@ fn flat_triangle(out: &mut Vec<Vertex>, a: [f32; 3], b: [f32; 3], c: [f32; 3]) {
     out.extend([v(a, n), v(b, n), v(c, n)]);
 }
 
-/// Points on a sphere of radius `r` at ring `i` (0 = north pole) and segment `j`, shifted by `dz`.
-fn sphere_point(r: f32, i: usize, j: usize, rings: usize, dz: f32) -> ([f32; 3], [f32; 3]) {
+/// Points on a sphere of radius `r` at ring `i` of `rings` (0 = north pole) and segment `j` of
+/// `segments`, shifted by `dz`.
+fn sphere_point(r: f32, i: usize, j: usize, rings: usize, segments: usize, dz: f32) -> ([f32; 3], [f32; 3]) {
     let theta = PI * i as f32 / rings as f32;
-    let phi = TAU * j as f32 / SEGMENTS as f32;
+    let phi = TAU * j as f32 / segments as f32;
     let n = [theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()];
     ([r * n[0], r * n[1], r * n[2] + dz], n)
 }
@@ -47,22 +85,29 @@ fn quad(
     out.extend([v(a.0, a.1), v(b.0, b.1), v(c.0, c.1), v(a.0, a.1), v(c.0, c.1), v(d.0, d.1)]);
 }
 
-/// Rings `from..to` of a sphere (0..RINGS is the whole sphere), centred at `dz`.
-fn sphere_band(out: &mut Vec<Vertex>, r: f32, from: usize, to: usize, rings: usize, dz: f32) {
+/// Rings `from..to` of a sphere with `segments` around and `segments / 2` rings from pole to
+/// pole (rings as far apart as segments), centred at `dz`. At a pole a quad has two corners in
+/// one point: only its other triangle is kept.
+fn sphere_band(out: &mut Vec<Vertex>, r: f32, from: usize, to: usize, segments: usize, dz: f32) {
+    let rings = segments / 2;
     for i in from..to {
-        for j in 0..SEGMENTS {
-            let a = sphere_point(r, i, j, rings, dz);
-            let b = sphere_point(r, i + 1, j, rings, dz);
-            let c = sphere_point(r, i + 1, j + 1, rings, dz);
-            let d = sphere_point(r, i, j + 1, rings, dz);
-            quad(out, a, b, c, d);
+        for j in 0..segments {
+            let p = |i, j| sphere_point(r, i, j, rings, segments, dz);
+            let (a, b, c, d) = (p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1));
+            if i == 0 {
+                out.extend([v(a.0, a.1), v(b.0, b.1), v(c.0, c.1)]);
+            } else if i + 1 == rings {
+                out.extend([v(a.0, a.1), v(c.0, c.1), v(d.0, d.1)]);
+            } else {
+                quad(out, a, b, c, d);
+            }
         }
     }
 }
 
-fn cylinder_side(out: &mut Vec<Vertex>, r: f32, h: f32) {
-    for j in 0..SEGMENTS {
-        let (a0, a1) = (TAU * j as f32 / SEGMENTS as f32, TAU * (j + 1) as f32 / SEGMENTS as f32);
+fn cylinder_side(out: &mut Vec<Vertex>, r: f32, h: f32, segments: usize) {
+    for j in 0..segments {
+        let (a0, a1) = (TAU * j as f32 / segments as f32, TAU * (j + 1) as f32 / segments as f32);
         let (n0, n1) = ([a0.cos(), a0.sin(), 0.0], [a1.cos(), a1.sin(), 0.0]);
         let p = |n: [f32; 3], z: f32| ([r * n[0], r * n[1], z], n);
         quad(out, p(n0, -h), p(n1, -h), p(n1, h), p(n0, h));
@@ -89,23 +134,26 @@ pub fn tessellate(g: &Geometry) -> Vec<Vertex> {
             }
         }
         Geometry::Cylinder { radius, half_length } => {
-            let (r, h) = (*radius as f32, *half_length as f32);
-            cylinder_side(&mut out, r, h);
-            for j in 0..SEGMENTS {
-                let (a0, a1) = (TAU * j as f32 / SEGMENTS as f32, TAU * (j + 1) as f32 / SEGMENTS as f32);
+            let (r, h, n) = (*radius as f32, *half_length as f32, cylinder_segments(*radius));
+            cylinder_side(&mut out, r, h, n);
+            for j in 0..n {
+                let (a0, a1) = (TAU * j as f32 / n as f32, TAU * (j + 1) as f32 / n as f32);
                 let (p0, p1) = ([r * a0.cos(), r * a0.sin()], [r * a1.cos(), r * a1.sin()]);
                 flat_triangle(&mut out, [0.0, 0.0, h], [p0[0], p0[1], h], [p1[0], p1[1], h]);
                 flat_triangle(&mut out, [0.0, 0.0, -h], [p1[0], p1[1], -h], [p0[0], p0[1], -h]);
             }
         }
         Geometry::Capsule { radius, half_length } => {
-            let (r, h) = (*radius as f32, *half_length as f32);
-            cylinder_side(&mut out, r, h);
-            let half = RINGS / 2;
-            sphere_band(&mut out, r, 0, half, RINGS, h);
-            sphere_band(&mut out, r, half, RINGS, RINGS, -h);
+            // The side shares the ends' segments, so their rims meet.
+            let (r, h, n) = (*radius as f32, *half_length as f32, sphere_segments(*radius));
+            cylinder_side(&mut out, r, h, n);
+            sphere_band(&mut out, r, 0, n / 4, n, h);
+            sphere_band(&mut out, r, n / 4, n / 2, n, -h);
         }
-        Geometry::Sphere { radius } => sphere_band(&mut out, *radius as f32, 0, RINGS, RINGS, 0.0),
+        Geometry::Sphere { radius } => {
+            let n = sphere_segments(*radius);
+            sphere_band(&mut out, *radius as f32, 0, n / 2, n, 0.0)
+        }
         Geometry::Mesh { vertices, triangles } => {
             for t in triangles {
                 flat_triangle(&mut out, vertices[t[0] as usize], vertices[t[1] as usize], vertices[t[2] as usize]);
@@ -113,4 +161,110 @@ pub fn tessellate(g: &Geometry) -> Vec<Vertex> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::DVec3;
+
+    fn primitives() -> Vec<Geometry> {
+        let mut out = vec![Geometry::Box { half_extents: DVec3::new(0.3, 0.02, 0.1) }];
+        // From a pad's radius to a drum's, across the bounds on the segment count.
+        for r in [0.0004, 0.003, 0.02, 0.054, 0.075, 0.3, 2.0] {
+            out.push(Geometry::Sphere { radius: r });
+            out.push(Geometry::Cylinder { radius: r, half_length: 0.07 });
+            out.push(Geometry::Capsule { radius: r, half_length: 0.2 });
+        }
+        out
+    }
+
+    fn cross(u: [f64; 3], w: [f64; 3]) -> [f64; 3] {
+        [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]]
+    }
+
+    fn triangles(g: &Geometry) -> Vec<[[f64; 3]; 3]> {
+        let p = |v: &Vertex| v.position.map(|x| x as f64);
+        tessellate(g).chunks_exact(3).map(|t| [p(&t[0]), p(&t[1]), p(&t[2])]).collect()
+    }
+
+    /// How deep `p` lies inside the primitive (negative outside), from its own formula.
+    fn depth_inside(g: &Geometry, p: [f64; 3]) -> f64 {
+        let radial = (p[0] * p[0] + p[1] * p[1]).sqrt();
+        match g {
+            Geometry::Box { half_extents: h } => (h.x - p[0].abs()).min(h.y - p[1].abs()).min(h.z - p[2].abs()),
+            Geometry::Sphere { radius } => radius - (radial * radial + p[2] * p[2]).sqrt(),
+            Geometry::Cylinder { radius, half_length } => (radius - radial).min(half_length - p[2].abs()),
+            Geometry::Capsule { radius, half_length } => {
+                let dz = (p[2].abs() - half_length).max(0.0);
+                radius - (radial * radial + dz * dz).sqrt()
+            }
+            Geometry::Mesh { .. } => unreachable!("primitives only"),
+        }
+    }
+
+    #[test]
+    fn every_primitive_triangle_faces_outward_and_none_is_degenerate() {
+        // The renderer culls back faces of these: one inward triangle would be a hole.
+        for g in primitives() {
+            assert!(outward_wound(&g));
+            for [a, b, c] in triangles(&g) {
+                let n = cross([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
+                let area2 = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                assert!(area2 > 1e-14, "{g:?}: a degenerate triangle {a:?} {b:?} {c:?}");
+                // Every primitive is convex around its origin: outward is away from it.
+                let centroid = [(a[0] + b[0] + c[0]) / 3.0, (a[1] + b[1] + c[1]) / 3.0, (a[2] + b[2] + c[2]) / 3.0];
+                let out = n[0] * centroid[0] + n[1] * centroid[1] + n[2] * centroid[2];
+                assert!(out > 0.0, "{g:?}: triangle {a:?} {b:?} {c:?} winds inward");
+            }
+        }
+        let mesh =
+            Geometry::Mesh { vertices: vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], triangles: vec![[0, 1, 2]] };
+        assert!(!outward_wound(&mesh), "a mesh file's winding is not known");
+    }
+
+    #[test]
+    fn every_facet_point_lies_on_or_within_the_tolerance_inside_the_surface() {
+        for g in primitives() {
+            let mut deepest: f64 = 0.0;
+            for [a, b, c] in triangles(&g) {
+                // A grid of points over the triangle, corners, edge middles and centre included.
+                for i in 0..=6 {
+                    for j in 0..=6 - i {
+                        let (u, v) = (i as f64 / 6.0, j as f64 / 6.0);
+                        let p = [0, 1, 2].map(|k| a[k] + u * (b[k] - a[k]) + v * (c[k] - a[k]));
+                        let d = depth_inside(&g, p);
+                        assert!(d > -1e-6, "{g:?}: {p:?} lies {:.2e} m outside", -d);
+                        deepest = deepest.max(d);
+                    }
+                }
+            }
+            // The upper bound binds only where the segment count is not clamped at its maximum.
+            let r = match g {
+                Geometry::Sphere { radius } | Geometry::Cylinder { radius, .. } | Geometry::Capsule { radius, .. } => {
+                    radius
+                }
+                _ => 0.0,
+            };
+            if r < 1.0 {
+                assert!(deepest <= SURFACE_TOLERANCE + 1e-6, "{g:?}: a facet point {:.2} mm inside", deepest * 1e3);
+            }
+        }
+    }
+
+    #[test]
+    fn segment_counts_grow_with_the_radius_within_their_bounds() {
+        assert_eq!(cylinder_segments(0.0), MIN_SEGMENTS);
+        assert_eq!(cylinder_segments(f64::NAN), MIN_SEGMENTS);
+        assert_eq!(sphere_segments(1e3), MAX_SEGMENTS);
+        let mut last = 0;
+        for i in 1..400 {
+            let n = cylinder_segments(i as f64 * 0.001);
+            assert!(n >= last && n % 4 == 0 && (MIN_SEGMENTS..=MAX_SEGMENTS).contains(&n));
+            assert!(sphere_segments(i as f64 * 0.001) >= n, "a sphere needs at least a cylinder's segments");
+            last = n;
+        }
+        // The UR5's links, 5 to 7.5 cm: far fewer than the 48 segments they had.
+        assert_eq!(cylinder_segments(0.06), 28);
+    }
 }

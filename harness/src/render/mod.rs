@@ -6,7 +6,8 @@
 
 mod mesh;
 
-pub use mesh::{tessellate, Vertex};
+use mesh::outward_wound;
+pub use mesh::{tessellate, Vertex, SURFACE_TOLERANCE};
 
 use crate::camera::{CameraSpec, Intrinsics};
 use crate::geometry::Geometry;
@@ -53,14 +54,18 @@ enum Source {
 struct Draw {
     source: Source,
     local: DPose3,
+    /// Its range of the index buffer.
     first: u32,
     count: u32,
     color: [f32; 4],
+    /// Drawn without back-face culling: its winding is not known to face outward.
+    two_sided: bool,
 }
 
 struct GpuScene {
     key: (u64, usize),
     vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
     draws: Vec<Draw>,
     models: wgpu::Buffer,
     model_group: wgpu::BindGroup,
@@ -70,7 +75,10 @@ pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
-    pipeline: wgpu::RenderPipeline,
+    /// Back faces culled: for geometry wound outward, half the triangles a software rasteriser
+    /// would otherwise fill and then hide.
+    culled: wgpu::RenderPipeline,
+    two_sided: wgpu::RenderPipeline,
     model_layout: wgpu::BindGroupLayout,
     cameras: Vec<(wgpu::Buffer, wgpu::BindGroup)>,
     width: u32,
@@ -96,6 +104,43 @@ fn align(v: u64, a: u64) -> u64 {
     v.div_ceil(a) * a
 }
 
+/// Tells glibc's allocator to keep freed memory instead of handing it back to the kernel at
+/// once. A software adapter (lavapipe) allocates and frees its per-frame binning and vertex
+/// memory on its own threads; with glibc's defaults (trim above 128 KiB) each frame's free
+/// gave the pages back (`madvise`, about once a frame) and the next frame faulted them in
+/// again, zeroed: about a quarter of a four-view frame's time. Both thresholds are process-wide, so
+/// they are set together: fixing the trim threshold also freezes glibc's adaptive mmap
+/// threshold, which would otherwise send every allocation over 128 KiB (tensors, point
+/// clouds) to fresh mmapped pages.
+fn keep_freed_heap_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; it is thread-safe and the values are in
+    // the ranges glibc documents (the mmap threshold's maximum on 64-bit is 32 MiB).
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20);
+    }
+}
+
+/// A triangle list as its distinct vertices and three indices per triangle: a vertex shared by
+/// several triangles (same position and normal, as on a smooth surface) is transformed once.
+fn shared_vertices(triangles: &[Vertex]) -> (Vec<Vertex>, Vec<u32>) {
+    let mut seen = std::collections::HashMap::new();
+    let mut unique = Vec::new();
+    let index = triangles
+        .iter()
+        .map(|v| {
+            // Adding 0.0 turns -0.0 into 0.0, which compare equal but differ in their bits.
+            let key: [u32; 6] = bytemuck::cast([v.position.map(|x| x + 0.0), v.normal.map(|x| x + 0.0)]);
+            *seen.entry(key).or_insert_with(|| {
+                unique.push(*v);
+                unique.len() as u32 - 1
+            })
+        })
+        .collect();
+    (unique, index)
+}
+
 impl Renderer {
     /// A renderer for up to `slots` cameras of `width` x `height`. Uses a GPU when there is
     /// one, else a software adapter (Mesa's lavapipe or llvmpipe).
@@ -117,6 +162,9 @@ impl Renderer {
             ))
         })?;
         let info = adapter.get_info();
+        if info.device_type == wgpu::DeviceType::Cpu {
+            keep_freed_heap_memory();
+        }
         let limits = adapter.limits();
         let max = limits.max_texture_dimension_2d as u64;
         if width as u64 * slots as u64 > max || height as u64 > max {
@@ -168,33 +216,38 @@ impl Renderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
         };
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("kt pipeline"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout)],
-            },
-            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_TEST_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(COLOR_FORMAT.into()), Some(DEPTH_VALUE_FORMAT.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline = |cull_mode| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("kt pipeline"),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(vertex_layout.clone())],
+                },
+                // Counter-clockwise in clip space (y up) is a face seen from outside: the
+                // projection below maps OpenCV's y-down camera frame to it.
+                primitive: wgpu::PrimitiveState { cull_mode, front_face: wgpu::FrontFace::Ccw, ..Default::default() },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_TEST_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(COLOR_FORMAT.into()), Some(DEPTH_VALUE_FORMAT.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let (culled, two_sided) = (pipeline(Some(wgpu::Face::Back)), pipeline(None));
         let cameras = (0..slots)
             .map(|_| {
                 let buf = device.create_buffer(&wgpu::BufferDescriptor {
@@ -239,7 +292,8 @@ impl Renderer {
             device,
             queue,
             info,
-            pipeline,
+            culled,
+            two_sided,
             model_layout,
             cameras,
             width,
@@ -276,11 +330,22 @@ impl Renderer {
             return;
         }
         let mut vertices: Vec<Vertex> = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
         let mut draws = Vec::new();
         let mut add = |source: Source, geometry: &Geometry, local: DPose3, color: [f32; 4]| {
-            let tris = tessellate(geometry);
-            draws.push(Draw { source, local, first: vertices.len() as u32, count: tris.len() as u32, color });
-            vertices.extend(tris);
+            let (unique, index) = shared_vertices(&tessellate(geometry));
+            let base = vertices.len() as u32;
+            let two_sided = !outward_wound(geometry);
+            draws.push(Draw {
+                source,
+                local,
+                first: indices.len() as u32,
+                count: index.len() as u32,
+                color,
+                two_sided,
+            });
+            indices.extend(index.iter().map(|i| base + i));
+            vertices.extend(unique);
         };
         for (i, s) in world.statics().iter().enumerate() {
             add(Source::Static(i), &s.geometry, s.pose, s.rgba);
@@ -300,6 +365,11 @@ impl Renderer {
             contents: bytemuck::cast_slice(&vertices),
             usage: wgpu::BufferUsages::VERTEX,
         });
+        let index_buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("indices"),
+            contents: bytemuck::cast_slice(&indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
         let models = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("models"),
             size: (self.uniform_stride * draws.len().max(1) as u64),
@@ -318,7 +388,7 @@ impl Renderer {
                 }),
             }],
         });
-        self.scene = Some(GpuScene { key, vertices: vertex_buffer, draws, models, model_group });
+        self.scene = Some(GpuScene { key, vertices: vertex_buffer, indices: index_buffer, draws, models, model_group });
     }
 
     /// Renders every camera of `cameras` (at most `slots`, each of the renderer's size).
@@ -406,16 +476,19 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.pipeline);
             pass.set_vertex_buffer(0, scene.vertices.slice(..));
+            pass.set_index_buffer(scene.indices.slice(..), wgpu::IndexFormat::Uint32);
             for k in 0..cameras.len() {
                 let x = (k as u32 * self.width) as f32;
                 pass.set_viewport(x, 0.0, self.width as f32, self.height as f32, 0.0, 1.0);
                 pass.set_scissor_rect(k as u32 * self.width, 0, self.width, self.height);
                 pass.set_bind_group(0, &self.cameras[k].1, &[]);
-                for (i, d) in scene.draws.iter().enumerate() {
-                    pass.set_bind_group(1, &scene.model_group, &[(i as u64 * self.uniform_stride) as u32]);
-                    pass.draw(d.first..d.first + d.count, 0..1);
+                for (pipeline, two_sided) in [(&self.culled, false), (&self.two_sided, true)] {
+                    pass.set_pipeline(pipeline);
+                    for (i, d) in scene.draws.iter().enumerate().filter(|(_, d)| d.two_sided == two_sided) {
+                        pass.set_bind_group(1, &scene.model_group, &[(i as u64 * self.uniform_stride) as u32]);
+                        pass.draw_indexed(d.first..d.first + d.count, 0, 0..1);
+                    }
                 }
             }
         }
@@ -455,14 +528,22 @@ impl Renderer {
                     let n = cam.pixels();
                     let mut rgb = Vec::with_capacity(n * 3);
                     let mut depth = Vec::with_capacity(n);
+                    let far = cam.far as f32;
                     for v in 0..self.height as usize {
                         let row = v * self.row_bytes as usize + k * self.width as usize * 4;
-                        for u in 0..self.width as usize {
-                            let c = row + u * 4;
-                            rgb.extend_from_slice(&data[c..c + 3]);
-                            let bits = u32::from_le_bytes(data[plane + c..plane + c + 4].try_into().unwrap());
-                            depth.push(if bits == 0 { cam.far as f32 } else { f32::from_bits(bits) });
+                        let span = row..row + self.width as usize * 4;
+                        for px in data[span.clone()].chunks_exact(4) {
+                            rgb.extend_from_slice(&px[..3]);
                         }
+                        // 0 is the cleared value: nothing was drawn there.
+                        depth.extend(data[plane + span.start..plane + span.end].chunks_exact(4).map(|b| {
+                            let bits = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                            if bits == 0 {
+                                far
+                            } else {
+                                f32::from_bits(bits)
+                            }
+                        }));
                     }
                     CameraImage {
                         name: cam.name.clone(),
@@ -480,5 +561,32 @@ impl Renderer {
         };
         self.readback.unmap();
         Ok(images)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::DVec3;
+
+    #[test]
+    fn shared_vertices_rebuild_the_same_triangles_with_fewer_vertices_where_smooth() {
+        for (g, shares) in [
+            (Geometry::Sphere { radius: 0.05 }, true),
+            (Geometry::Capsule { radius: 0.05, half_length: 0.1 }, true),
+            // Flat faces: a corner has one normal per face, so nothing is shared between faces.
+            (Geometry::Box { half_extents: DVec3::new(0.1, 0.2, 0.3) }, false),
+        ] {
+            let triangles = tessellate(&g);
+            let (unique, index) = shared_vertices(&triangles);
+            let rebuilt: Vec<Vertex> = index.iter().map(|&i| unique[i as usize]).collect();
+            assert_eq!(rebuilt, triangles, "{g:?}");
+            if shares {
+                assert!(unique.len() * 4 < triangles.len(), "{g:?}: {} of {}", unique.len(), triangles.len());
+            } else {
+                assert_eq!(unique.len(), 24, "a box: 4 corners per face");
+            }
+        }
+        assert_eq!(shared_vertices(&[]), (vec![], vec![]));
     }
 }

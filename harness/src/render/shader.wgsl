@@ -38,7 +38,7 @@ struct FsOut {
 
 @fragment
 fn fs_main(in: VsOut) -> FsOut {
-    // Culling is off and normals may face either way: light both sides alike.
+    // Meshes are drawn two-sided and their normals may face either way: light both sides alike.
     let diffuse = abs(dot(normalize(in.normal), cam.light_dir.xyz));
     let shade = 0.35 + 0.65 * diffuse;
     var out: FsOut;
