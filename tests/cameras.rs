@@ -196,3 +196,47 @@ fn an_empty_table_gives_an_empty_grid_above_it() {
         assert!(grid.occupied_count() > 0, "res {res}: the table top itself should be seen");
     }
 }
+
+#[test]
+fn hundreds_of_parts_keep_their_own_poses_and_colours_across_batches() {
+    // The renderer binds the parts' poses 128 at a time: 300 boxes span three such batches
+    // (after the table and the robot's visuals).
+    let mut world = empty_table();
+    let (rows, cols) = (15, 20);
+    let centre_of =
+        |i: usize| DVec3::new(0.05 + 0.03 * (i / cols) as f64, -0.3 + 0.03 * (i % cols) as f64, TABLE_TOP + 0.01);
+    for i in 0..rows * cols {
+        // Each box's colour encodes its index, so a box drawn with another's pose or colour shows.
+        let rgba = [(i % 7) as f32 / 6.0, 1.0 - (i % 5) as f32 / 4.0, (i / 7 % 3) as f32 / 2.0, 1.0];
+        let mut spec = ObjectSpec::cuboid(
+            &format!("box_{i}"),
+            DVec3::splat(0.01),
+            DPose3::from_translation(centre_of(i)),
+            0.01,
+            rgba,
+        );
+        spec.kind = BodyKind::Fixed;
+        world.add_object(spec);
+    }
+    assert_depth_matches(&world, "300 boxes");
+    let cams = rlbench_cameras(128, 128);
+    let front = &render(&world, &cams)[0];
+    let mut checked = 0;
+    for i in [0, 131, 150, 260, rows * cols - 1] {
+        let top = centre_of(i) + DVec3::new(0.0, 0.0, 0.01);
+        let p = front.pose.inverse() * top;
+        let k = front.intrinsics;
+        let (u, v) = ((k.fx * p.x / p.z + k.cx) as usize, (k.fy * p.y / p.z + k.cy) as usize);
+        let px = &front.rgb[3 * (v * 128 + u)..3 * (v * 128 + u) + 3];
+        let want = [(i % 7) as f32 / 6.0, 1.0 - (i % 5) as f32 / 4.0, (i / 7 % 3) as f32 / 2.0];
+        // Shading scales the colour by 0.35 to 1: compare hue, not brightness.
+        let brightest = px.iter().copied().max().unwrap().max(1) as f32;
+        let peak = want.iter().copied().fold(0.0, f32::max);
+        for c in 0..3 {
+            let got = px[c] as f32 / brightest;
+            assert!((got - want[c] / peak).abs() < 0.12, "box {i} at ({u},{v}) is {px:?}, its colour is {want:?}");
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 5);
+}

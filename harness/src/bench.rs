@@ -162,16 +162,25 @@ pub fn render_benchmarks(size: u32, frames: usize) -> Result<Vec<BenchRow>, Box<
         value: format!("{:.0} ms, {:.0} ms", init * 1e3, first * 1e3),
         detail: renderer.adapter_name(),
     }];
-    let t = Instant::now();
-    for _ in 0..frames {
+    // Each frame after a physics step, as an episode renders; only the rendering is timed.
+    let mut times = Vec::with_capacity(frames);
+    for _ in 0..frames.max(1) {
         world.step()?;
+        let t = Instant::now();
         images = renderer.render(&world, &cameras)?;
+        times.push(t.elapsed().as_secs_f64());
     }
-    let per = t.elapsed().as_secs_f64() / frames as f64;
+    let mean = times.iter().sum::<f64>() / times.len() as f64;
+    times.sort_by(f64::total_cmp);
     rows.push(BenchRow {
         name: format!("4-view {size}x{size} RGB-D frame, readback included"),
-        value: format!("{:.2} ms", per * 1e3),
-        detail: format!("{frames} frames, one physics step between frames (not timed separately)"),
+        value: format!("{:.2} ms", times[times.len() / 2] * 1e3),
+        detail: format!(
+            "median of {} frames; min {:.2} ms, mean {:.2} ms; a physics step between frames, not timed",
+            times.len(),
+            times[0] * 1e3,
+            mean * 1e3
+        ),
     });
     let t = Instant::now();
     let mut cloud = PointCloud::default();

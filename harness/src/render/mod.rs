@@ -2,7 +2,10 @@
 //!
 //! All cameras render into one atlas (camera k at x offset k * width) in a single pass, and
 //! two copies bring colour and depth back. Geometry is uploaded once per scene; each frame
-//! writes only the model matrices and camera matrices.
+//! writes only the model matrices and camera matrices. Every vertex carries the index of its
+//! part (one link visual, object part or fixture), whose pose and colour the shader looks up,
+//! so a camera draws the whole scene in one or two draw calls: on a software rasteriser each
+//! draw call has a fixed cost.
 
 mod mesh;
 
@@ -51,24 +54,37 @@ enum Source {
     Static(usize),
 }
 
-struct Draw {
+/// One piece of geometry with its own pose and colour.
+struct Part {
     source: Source,
     local: DPose3,
-    /// Its range of the index buffer.
-    first: u32,
-    count: u32,
     color: [f32; 4],
-    /// Drawn without back-face culling: its winding is not known to face outward.
-    two_sided: bool,
+}
+
+/// Up to [`PARTS_PER_BATCH`] consecutive parts, drawn with one bind of the model array: the
+/// index ranges of those wound outward (culled) and of those drawn two-sided.
+struct Batch {
+    culled: std::ops::Range<u32>,
+    two_sided: std::ops::Range<u32>,
 }
 
 struct GpuScene {
     key: (u64, usize),
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
-    draws: Vec<Draw>,
+    parts: Vec<Part>,
+    batches: Vec<Batch>,
     models: wgpu::Buffer,
     model_group: wgpu::BindGroup,
+}
+
+/// What the vertex buffer holds: a tessellated vertex and its part's index within its batch.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+struct GpuVertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    part: u32,
 }
 
 pub struct Renderer {
@@ -89,7 +105,6 @@ pub struct Renderer {
     depth_test: wgpu::Texture,
     readback: wgpu::Buffer,
     row_bytes: u32,
-    uniform_stride: u64,
     scene: Option<GpuScene>,
 }
 
@@ -98,6 +113,11 @@ const DEPTH_VALUE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_TEST_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const CAMERA_UNIFORM_BYTES: u64 = 64 * 2 + 16;
 const MODEL_UNIFORM_BYTES: u64 = 64 + 16;
+/// Parts whose poses one bind of the model array holds (the shader's array length): 128 of
+/// 80 bytes fill 10 KiB, within the 16 KiB every adapter binds, and a multiple of the 256-byte
+/// offset alignment.
+const PARTS_PER_BATCH: usize = 128;
+const MODEL_BATCH_BYTES: u64 = PARTS_PER_BATCH as u64 * MODEL_UNIFORM_BYTES;
 const BACKGROUND: wgpu::Color = wgpu::Color { r: 0.0, g: 0.0, b: 0.0, a: 1.0 };
 
 fn align(v: u64, a: u64) -> u64 {
@@ -182,7 +202,7 @@ impl Renderer {
             trace: wgpu::Trace::Off,
         }))
         .map_err(|e| RenderError(format!("cannot open the adapter \"{}\": {e}", info.name)))?;
-        let uniform_stride = align(MODEL_UNIFORM_BYTES, device.limits().min_uniform_buffer_offset_alignment as u64);
+        debug_assert_eq!(MODEL_BATCH_BYTES % device.limits().min_uniform_buffer_offset_alignment as u64, 0);
 
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("kt shader"),
@@ -204,7 +224,7 @@ impl Renderer {
         });
         let model_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("model"),
-            entries: &[uniform_entry(true, MODEL_UNIFORM_BYTES)],
+            entries: &[uniform_entry(true, MODEL_BATCH_BYTES)],
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("kt layout"),
@@ -212,9 +232,9 @@ impl Renderer {
             immediate_size: 0,
         });
         let vertex_layout = wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<Vertex>() as u64,
+            array_stride: std::mem::size_of::<GpuVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32],
         };
         let pipeline = |cull_mode| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -304,7 +324,6 @@ impl Renderer {
             depth_test,
             readback,
             row_bytes,
-            uniform_stride,
             scene: None,
         })
     }
@@ -329,23 +348,13 @@ impl Renderer {
         if self.scene.as_ref().is_some_and(|s| s.key == key) {
             return;
         }
-        let mut vertices: Vec<Vertex> = Vec::new();
-        let mut indices: Vec<u32> = Vec::new();
-        let mut draws = Vec::new();
+        let mut parts = Vec::new();
+        // Per part: its distinct vertices, its triangles' indices into them, whether culled.
+        let mut meshes: Vec<(Vec<Vertex>, Vec<u32>, bool)> = Vec::new();
         let mut add = |source: Source, geometry: &Geometry, local: DPose3, color: [f32; 4]| {
             let (unique, index) = shared_vertices(&tessellate(geometry));
-            let base = vertices.len() as u32;
-            let two_sided = !outward_wound(geometry);
-            draws.push(Draw {
-                source,
-                local,
-                first: indices.len() as u32,
-                count: index.len() as u32,
-                color,
-                two_sided,
-            });
-            indices.extend(index.iter().map(|i| base + i));
-            vertices.extend(unique);
+            meshes.push((unique, index, outward_wound(geometry)));
+            parts.push(Part { source, local, color });
         };
         for (i, s) in world.statics().iter().enumerate() {
             add(Source::Static(i), &s.geometry, s.pose, s.rgba);
@@ -360,6 +369,34 @@ impl Renderer {
                 add(Source::Object(o), g, *local, obj.rgba);
             }
         }
+        let mut vertices: Vec<GpuVertex> = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
+        let mut batches = Vec::new();
+        for batch in meshes.chunks(PARTS_PER_BATCH) {
+            let start = indices.len() as u32;
+            let mut split = start;
+            // The outward-wound parts first, then the two-sided ones: one range each.
+            for culled in [true, false] {
+                for (k, (unique, index, _)) in batch.iter().enumerate().filter(|(_, m)| m.2 == culled) {
+                    let base = vertices.len() as u32;
+                    vertices.extend(unique.iter().map(|v| GpuVertex {
+                        position: v.position,
+                        normal: v.normal,
+                        part: k as u32,
+                    }));
+                    indices.extend(index.iter().map(|i| base + i));
+                }
+                if culled {
+                    split = indices.len() as u32;
+                }
+            }
+            batches.push(Batch { culled: start..split, two_sided: split..indices.len() as u32 });
+        }
+        // wgpu refuses empty buffers: an empty world still gets one (unused) vertex and index.
+        if vertices.is_empty() {
+            vertices.push(bytemuck::Zeroable::zeroed());
+            indices.push(0);
+        }
         let vertex_buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("vertices"),
             contents: bytemuck::cast_slice(&vertices),
@@ -372,7 +409,7 @@ impl Renderer {
         });
         let models = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("models"),
-            size: (self.uniform_stride * draws.len().max(1) as u64),
+            size: MODEL_BATCH_BYTES * batches.len().max(1) as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -384,11 +421,12 @@ impl Renderer {
                 resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
                     buffer: &models,
                     offset: 0,
-                    size: wgpu::BufferSize::new(MODEL_UNIFORM_BYTES),
+                    size: wgpu::BufferSize::new(MODEL_BATCH_BYTES),
                 }),
             }],
         });
-        self.scene = Some(GpuScene { key, vertices: vertex_buffer, indices: index_buffer, draws, models, model_group });
+        self.scene =
+            Some(GpuScene { key, vertices: vertex_buffer, indices: index_buffer, parts, batches, models, model_group });
     }
 
     /// Renders every camera of `cameras` (at most `slots`, each of the renderer's size).
@@ -407,15 +445,16 @@ impl Renderer {
 
         // Per frame: only poses change.
         let links = world.link_poses();
-        let mut model_bytes = vec![0u8; (self.uniform_stride as usize) * scene.draws.len().max(1)];
-        for (i, d) in scene.draws.iter().enumerate() {
+        // Part i's pose and colour at byte i * 80: batch b's array starts at b * 10 KiB.
+        let mut model_bytes = vec![0u8; MODEL_BATCH_BYTES as usize * scene.batches.len().max(1)];
+        for (i, d) in scene.parts.iter().enumerate() {
             let body = match d.source {
                 Source::Link(l) => links[l],
                 Source::Object(o) => world.object_pose(o),
                 Source::Static(_) => DPose3::IDENTITY,
             };
             let m = (body * d.local).to_mat4().as_mat4();
-            let off = i * self.uniform_stride as usize;
+            let off = i * MODEL_UNIFORM_BYTES as usize;
             model_bytes[off..off + 64].copy_from_slice(bytemuck::cast_slice(&m.to_cols_array()));
             model_bytes[off + 64..off + 80].copy_from_slice(bytemuck::cast_slice(&d.color));
         }
@@ -483,11 +522,13 @@ impl Renderer {
                 pass.set_viewport(x, 0.0, self.width as f32, self.height as f32, 0.0, 1.0);
                 pass.set_scissor_rect(k as u32 * self.width, 0, self.width, self.height);
                 pass.set_bind_group(0, &self.cameras[k].1, &[]);
-                for (pipeline, two_sided) in [(&self.culled, false), (&self.two_sided, true)] {
-                    pass.set_pipeline(pipeline);
-                    for (i, d) in scene.draws.iter().enumerate().filter(|(_, d)| d.two_sided == two_sided) {
-                        pass.set_bind_group(1, &scene.model_group, &[(i as u64 * self.uniform_stride) as u32]);
-                        pass.draw_indexed(d.first..d.first + d.count, 0, 0..1);
+                for (b, batch) in scene.batches.iter().enumerate() {
+                    pass.set_bind_group(1, &scene.model_group, &[(b as u64 * MODEL_BATCH_BYTES) as u32]);
+                    for (pipeline, range) in [(&self.culled, &batch.culled), (&self.two_sided, &batch.two_sided)] {
+                        if !range.is_empty() {
+                            pass.set_pipeline(pipeline);
+                            pass.draw_indexed(range.clone(), 0, 0..1);
+                        }
                     }
                 }
             }
@@ -535,15 +576,10 @@ impl Renderer {
                         for px in data[span.clone()].chunks_exact(4) {
                             rgb.extend_from_slice(&px[..3]);
                         }
-                        // 0 is the cleared value: nothing was drawn there.
-                        depth.extend(data[plane + span.start..plane + span.end].chunks_exact(4).map(|b| {
-                            let bits = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-                            if bits == 0 {
-                                far
-                            } else {
-                                f32::from_bits(bits)
-                            }
-                        }));
+                        // 0 is the cleared value: nothing was drawn there. Rows start at
+                        // multiples of 256 bytes, so they read as u32 in place.
+                        let bits: &[u32] = bytemuck::cast_slice(&data[plane + span.start..plane + span.end]);
+                        depth.extend(bits.iter().map(|&b| if b == 0 { far } else { f32::from_bits(b) }));
                     }
                     CameraImage {
                         name: cam.name.clone(),

@@ -13,21 +13,25 @@ struct Model {
 };
 
 @group(0) @binding(0) var<uniform> cam: Camera;
-@group(1) @binding(0) var<uniform> obj: Model;
+// One batch of parts: a vertex's `part` indexes it (the renderer's PARTS_PER_BATCH).
+@group(1) @binding(0) var<uniform> parts: array<Model, 128>;
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) normal: vec3<f32>,
     @location(1) depth: f32,
+    @location(2) @interpolate(flat) color: vec4<f32>,
 };
 
 @vertex
-fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>) -> VsOut {
+fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @location(2) part: u32) -> VsOut {
+    let obj = parts[part];
     let world = obj.model * vec4<f32>(position, 1.0);
     var out: VsOut;
     out.clip = cam.view_proj * world;
     out.normal = (obj.model * vec4<f32>(normal, 0.0)).xyz;
     out.depth = (cam.view * world).z;
+    out.color = obj.color;
     return out;
 }
 
@@ -42,7 +46,7 @@ fn fs_main(in: VsOut) -> FsOut {
     let diffuse = abs(dot(normalize(in.normal), cam.light_dir.xyz));
     let shade = 0.35 + 0.65 * diffuse;
     var out: FsOut;
-    out.color = vec4<f32>(obj.color.rgb * shade, 1.0);
+    out.color = vec4<f32>(in.color.rgb * shade, 1.0);
     out.depth = bitcast<u32>(in.depth);
     return out;
 }
