@@ -870,6 +870,14 @@ def main():
     import mujoco
     import pybullet
 
+    # Read before the runs: the working tree's state then is what the kt binary was built from.
+    versions = {
+        "mujoco": mujoco.__version__,
+        "pybullet": importlib.metadata.version("pybullet"),
+        "numpy": np.__version__,
+        "kt": kt_version(args.kt),
+        "python": platform.python_version(),
+    }
     robot = RobotModel()
     home = robot.home()
 
@@ -924,13 +932,6 @@ def main():
                 }
             )
 
-    versions = {
-        "mujoco": mujoco.__version__,
-        "pybullet": importlib.metadata.version("pybullet"),
-        "numpy": np.__version__,
-        "kt": kt_version(args.kt),
-        "python": platform.python_version(),
-    }
     differences = [
         "Robot: kt's links are kinematic bodies set to the home pose every step; MuJoCo and PyBullet get "
         "the same primitives (read from the two URDFs, the gripper fixed on tool0, the home configuration "

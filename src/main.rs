@@ -778,9 +778,7 @@ struct TrainRun<'a> {
     demo_augmentation_every: usize,
 }
 
-/// The training samples of `task`'s demos of `split` in `demos` (or `demos/TASK`): with the
-/// folder read, how many keyframes fell outside the scene bounds, and how many bad files were
-/// skipped (`skip_bad`; otherwise the first bad file is the error).
+/// `policy::data::load_demo_samples`, with each skipped file reported.
 fn load_samples(
     t: &policy::Transporter,
     demos: &std::path::Path,
@@ -788,35 +786,12 @@ fn load_samples(
     split: harness::demo::Split,
     skip_bad: bool,
     every: usize,
-) -> Result<(Vec<policy::TrainSample>, std::path::PathBuf, usize, usize)> {
-    let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
-    let expected = harness::demo::Expected { task: Some(task.to_string()), split: Some(split) };
-    let mut samples = Vec::new();
-    let (mut outside, mut bad_files) = (0, 0);
-    for s in harness::demo::SampleStream::open_expecting(&dir, expected)?.with_demo_augmentation(every) {
-        let s = match s {
-            Ok(s) => s,
-            Err(e) if skip_bad => {
-                eprintln!("skipped: {e}");
-                bad_files += 1;
-                continue;
-            }
-            Err(e) => bail!("{e}\n(pass --skip-bad to train on the other files)"),
-        };
-        match policy::data::from_demo(t, &s) {
-            Some(x) => samples.push(x),
-            None => outside += 1,
-        }
+) -> Result<policy::data::DemoSamples> {
+    let loaded = policy::data::load_demo_samples(t, demos, task, split, skip_bad, every).map_err(anyhow::Error::msg)?;
+    for e in &loaded.skipped {
+        eprintln!("skipped: {e}");
     }
-    if samples.is_empty() {
-        bail!(
-            "{}: no {} samples (record demos with kt demos --task {task} --split {} --out ...)",
-            dir.display(),
-            split.name(),
-            split.name()
-        );
-    }
-    Ok((samples, dir, outside, bad_files))
+    Ok(loaded)
 }
 
 fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Result<ExitCode> {
@@ -837,25 +812,28 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
         policy::Transporter::new(cfg.clone(), run.seed).map_err(|e| anyhow::anyhow!("config {config}: {e}"))?
     };
     t.task = Some(task.to_string());
-    let (samples, dir, outside, bad_files) =
-        load_samples(&t, demos, task, harness::demo::Split::Train, run.skip_bad, run.demo_augmentation_every)?;
+    let train = load_samples(&t, demos, task, harness::demo::Split::Train, run.skip_bad, run.demo_augmentation_every)?;
     let held_out = match run.validation {
         Some((d, every)) => {
             // Keyframes only: the held-out figures measure what the policy is asked at test time.
-            let (v, vdir, v_outside, v_bad) = load_samples(&t, d, task, harness::demo::Split::Test, run.skip_bad, 0)?;
+            let v = load_samples(&t, d, task, harness::demo::Split::Test, run.skip_bad, 0)?;
             println!(
-                "{task}: {} held-out samples from {} ({v_outside} outside the scene bounds, {v_bad} bad files skipped), evaluated every {every} steps",
-                v.len(),
-                vdir.display()
+                "{task}: {} held-out samples from {} ({} outside the scene bounds, {} bad files skipped), evaluated every {every} steps",
+                v.samples.len(),
+                v.dir.display(),
+                v.outside,
+                v.skipped.len()
             );
-            Some((v, every))
+            Some((v.samples, every))
         }
         None => None,
     };
     println!(
-        "{task}: {} samples from {} ({outside} outside the scene bounds skipped, {bad_files} bad files skipped{}), config {config}",
-        samples.len(),
-        dir.display(),
+        "{task}: {} samples from {} ({} outside the scene bounds skipped, {} bad files skipped{}), config {config}",
+        train.samples.len(),
+        train.dir.display(),
+        train.outside,
+        train.skipped.len(),
         match run.demo_augmentation_every {
             0 => String::new(),
             k => format!(", a sample every {k} dense frames too"),
@@ -876,7 +854,7 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
     let first = t.step;
     let validation =
         held_out.as_ref().map(|(v, every)| policy::fit::Validation { samples: v.as_slice(), every: *every });
-    let last = policy::fit::fit_validated(&mut t, &samples, validation, run.steps, 100, out, |stats, held| {
+    let last = policy::fit::fit_validated(&mut t, &train.samples, validation, run.steps, 100, out, |stats, held| {
         if let Some(h) = held {
             let acc: Vec<String> = h.level_exact.iter().map(|a| format!("{a:.2}")).collect();
             // println on the bar itself prints nothing when the output is not a terminal.
@@ -913,116 +891,13 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
     Ok(ExitCode::SUCCESS)
 }
 
-/// Median and minimum wall time (s) of `repeats` calls of `f` (given the call's index): on a
-/// shared machine the mean follows whatever else runs, the median and the minimum much less.
-struct RepeatTimes {
-    median: f64,
-    min: f64,
-}
-
-fn repeat_times(repeats: usize, mut f: impl FnMut(usize)) -> RepeatTimes {
-    let mut times: Vec<f64> = (0..repeats.max(1))
-        .map(|i| {
-            let start = Instant::now();
-            f(i);
-            start.elapsed().as_secs_f64()
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    let mid = times.len() / 2;
-    let median = if times.len() % 2 == 1 { times[mid] } else { (times[mid - 1] + times[mid]) / 2.0 };
-    RepeatTimes { median, min: times[0] }
-}
-
 fn bench_policy(config: &str, timings: bool, repeats: usize) -> Result<ExitCode> {
     let cfg = policy_config(config)?;
-    let mut t = policy::Transporter::new(cfg.clone(), 0).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut rows = Vec::new();
-    let c = cfg.features as f64;
-    let mut total_macs = 0.0;
-    let mut total_candidates = 0.0;
-    for l in 0..cfg.levels {
-        let tr = cfg.translation_res(l) as f64;
-        let k = cfg.kernel_res(l) as f64;
-        let (cands, detail) = if l == 0 {
-            let j = t.geometry.grids[0].len() as f64;
-            (j * tr.powi(3), format!("{}^3 cells x {} rotations", tr, j))
-        } else {
-            let lists = &t.geometry.children[l - 1];
-            let mean = lists.iter().map(|x| x.len()).sum::<usize>() as f64 / lists.len() as f64;
-            (mean * (policy::model::WINDOW as f64).powi(3), format!("6^3 cells x {mean:.1} rotations, {}^3 grid", tr))
-        };
-        let macs = cands * c * k.powi(3);
-        total_macs += macs;
-        total_candidates += cands;
-        rows.push(harness::bench::BenchRow {
-            name: format!("level {l} correlation"),
-            value: format!("{cands:.0} candidates, {macs:.2e} MAC"),
-            detail: format!("{detail}, kernel {}^3 x {} features", k, cfg.features),
-        });
-    }
-    let last = cfg.levels - 1;
-    let dense = t.geometry.grids[last].len() as f64 * (cfg.translation_res(last) as f64).powi(3);
-    let dense_macs = dense * c * (cfg.kernel_res(last) as f64).powi(3);
-    rows.push(harness::bench::BenchRow {
-        name: "coarse to fine, all levels".into(),
-        value: format!("{total_candidates:.0} candidates, {total_macs:.2e} MAC"),
-        detail: String::new(),
-    });
-    rows.push(harness::bench::BenchRow {
-        name: "dense at the final resolution".into(),
-        value: format!("{dense:.2e} candidates, {dense_macs:.2e} MAC"),
-        detail: format!("{:.0}x the coarse-to-fine multiply-adds", dense_macs / total_macs),
-    });
-    if cfg.scene_res <= 48 || timings {
-        let backend = policy::train::backend_name();
-        let samples: Vec<_> = (0..cfg.batch_size as u64).map(|i| policy::synthetic_sample(&t, i)).collect();
-        eprintln!("timing inference ({repeats} repeats after a warm-up) on {backend}");
-        t.predict(&samples[0].scene, &samples[0].crop, samples[0].proprio);
-        let fwd = repeat_times(repeats, |i| {
-            let s = &samples[i % samples.len()];
-            t.predict(&s.scene, &s.crop, s.proprio);
-        });
-        eprintln!("timing SGD steps ({repeats} repeats after a warm-up)");
-        t.train_step(&samples);
-        let step = repeat_times(repeats, |_| {
-            t.train_step(&samples);
-        });
-        rows.push(harness::bench::BenchRow {
-            name: "inference (one observation)".into(),
-            value: format!("{:.1} ms", fwd.median * 1e3),
-            detail: format!("median of {repeats}; min {:.1} ms; {backend}", fwd.min * 1e3),
-        });
-        rows.push(harness::bench::BenchRow {
-            name: format!("SGD step, batch {}", cfg.batch_size),
-            value: format!("{:.1} ms", step.median * 1e3),
-            detail: format!("median of {repeats}; min {:.1} ms; forward, backward, Adam; {backend}", step.min * 1e3),
-        });
-        if let Some(peak) = peak_resident_bytes() {
-            rows.push(harness::bench::BenchRow {
-                name: "peak host memory".into(),
-                value: format!("{:.2} GiB", peak as f64 / (1u64 << 30) as f64),
-                detail: "resident set high-water mark of this process (GPU memory not included)".into(),
-            });
-        }
-    } else {
-        rows.push(harness::bench::BenchRow {
-            name: "timings".into(),
-            value: "skipped".into(),
-            detail: "this config is sized for a GPU; --timings runs them anyway".into(),
-        });
-    }
-    println!("config {config}: {} parameters", burn::module::Module::num_params(&t.model));
+    let (rows, params) = policy::bench::policy_benchmarks(&cfg, timings, repeats, &mut |what| eprintln!("{what}"))
+        .map_err(|e| anyhow::anyhow!("config {config}: {e}"))?;
+    println!("config {config}: {params} parameters");
     print!("{}", harness::bench::format_table(&rows));
     Ok(ExitCode::SUCCESS)
-}
-
-/// The process's peak resident set (Linux `VmHWM`), if the platform reports it.
-fn peak_resident_bytes() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib * 1024)
 }
 
 fn eval(

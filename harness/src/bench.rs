@@ -83,13 +83,14 @@ pub fn world_benchmarks(
             waypoints += path.len();
         }
     }
-    times.sort_by(f64::total_cmp);
+    let max = times.iter().copied().fold(0.0, f64::max);
+    let plan = Timings::of(times);
     rows.push(BenchRow {
         name: "RRT-connect over the wall".into(),
-        value: format!("{:.1} ms median", times[times.len() / 2] * 1e3),
+        value: format!("{:.1} ms median", plan.median * 1e3),
         detail: format!(
             "{solved}/{plans} solved, max {:.1} ms, {:.1} waypoints after shortcutting",
-            times.last().unwrap() * 1e3,
+            max * 1e3,
             waypoints as f64 / solved.max(1) as f64
         ),
     });
@@ -99,10 +100,9 @@ pub fn world_benchmarks(
         let _ = wall.plan_to(&scenarios::wall_goal_pose(), Motion::Planned, false, seed);
         pose_times.push(t.elapsed().as_secs_f64());
     }
-    pose_times.sort_by(f64::total_cmp);
     rows.push(BenchRow {
         name: "plan to the wall goal pose (all IK branches)".into(),
-        value: format!("{:.1} ms median", pose_times[pose_times.len() / 2] * 1e3),
+        value: format!("{:.1} ms median", Timings::of(pose_times).median * 1e3),
         detail: "IK, goal checks, direct move or RRT-connect".into(),
     });
 
@@ -130,6 +130,50 @@ pub fn world_benchmarks(
         ),
     });
     Ok(rows)
+}
+
+/// Median, minimum and mean of repeated timings (s): on a shared machine the mean follows
+/// whatever else runs, the median and the minimum much less.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timings {
+    pub median: f64,
+    pub min: f64,
+    pub mean: f64,
+}
+
+impl Timings {
+    /// Of `samples`; all zero when there are none.
+    pub fn of(mut samples: Vec<f64>) -> Self {
+        if samples.is_empty() {
+            return Self { median: 0.0, min: 0.0, mean: 0.0 };
+        }
+        samples.sort_by(f64::total_cmp);
+        let mid = samples.len() / 2;
+        let median = if samples.len() % 2 == 1 { samples[mid] } else { (samples[mid - 1] + samples[mid]) / 2.0 };
+        let mean = samples.iter().sum::<f64>() / samples.len() as f64;
+        Self { median, min: samples[0], mean }
+    }
+}
+
+/// The wall time of each of `repeats` calls of `f` (given the call's index), at least one.
+pub fn repeat_times(repeats: usize, mut f: impl FnMut(usize)) -> Timings {
+    Timings::of(
+        (0..repeats.max(1))
+            .map(|i| {
+                let start = Instant::now();
+                f(i);
+                start.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
+}
+
+/// The process's peak resident set (Linux `VmHWM`), if the platform reports it.
+pub fn peak_resident_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 pub fn format_table(rows: &[BenchRow]) -> String {
@@ -163,23 +207,22 @@ pub fn render_benchmarks(size: u32, frames: usize) -> Result<Vec<BenchRow>, Box<
         detail: renderer.adapter_name(),
     }];
     // Each frame after a physics step, as an episode renders; only the rendering is timed.
-    let mut times = Vec::with_capacity(frames);
+    let mut times = Vec::with_capacity(frames.max(1));
     for _ in 0..frames.max(1) {
         world.step()?;
         let t = Instant::now();
         images = renderer.render(&world, &cameras)?;
         times.push(t.elapsed().as_secs_f64());
     }
-    let mean = times.iter().sum::<f64>() / times.len() as f64;
-    times.sort_by(f64::total_cmp);
+    let n = times.len();
+    let frame = Timings::of(times);
     rows.push(BenchRow {
         name: format!("4-view {size}x{size} RGB-D frame, readback included"),
-        value: format!("{:.2} ms", times[times.len() / 2] * 1e3),
+        value: format!("{:.2} ms", frame.median * 1e3),
         detail: format!(
-            "median of {} frames; min {:.2} ms, mean {:.2} ms; a physics step between frames, not timed",
-            times.len(),
-            times[0] * 1e3,
-            mean * 1e3
+            "median of {n} frames; min {:.2} ms, mean {:.2} ms; a physics step between frames, not timed",
+            frame.min * 1e3,
+            frame.mean * 1e3
         ),
     });
     let t = Instant::now();
@@ -248,4 +291,19 @@ pub fn env_step_rate(
         }
     }
     Ok(EnvRate { steps, seconds: t.elapsed().as_secs_f64(), successes })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Timings;
+
+    #[test]
+    fn timings_take_the_middle_of_odd_and_even_counts_and_survive_none() {
+        let odd = Timings::of(vec![5.0, 1.0, 3.0]);
+        assert_eq!((odd.median, odd.min, odd.mean), (3.0, 1.0, 3.0));
+        // Even: the mean of the two middle values, not either of them.
+        let even = Timings::of(vec![4.0, 1.0, 2.0, 10.0]);
+        assert_eq!((even.median, even.min, even.mean), (3.0, 1.0, 4.25));
+        assert_eq!(Timings::of(vec![]), Timings { median: 0.0, min: 0.0, mean: 0.0 });
+    }
 }

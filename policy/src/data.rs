@@ -4,11 +4,12 @@
 use crate::config::KeyframeTransporterConfig;
 use crate::sampling::inhand_crop;
 use crate::train::{TrainSample, Transporter};
-use harness::demo::Sample;
+use harness::demo::{Expected, Sample, SampleStream, Split};
 use harness::math::DPose3;
 use harness::observation::Observation;
 use harness::pointcloud::PointCloud;
 use harness::voxel::{VoxelGrid, CH_OCCUPANCY, SCENE_MAX, SCENE_MIN};
+use std::path::{Path, PathBuf};
 
 /// The scene grid of an observation: its four views fused and voxelized over PerAct's bounds.
 pub fn scene_grid(obs: &Observation, res: usize) -> VoxelGrid {
@@ -72,6 +73,53 @@ pub fn mask_labels(
             }
         })
         .collect()
+}
+
+/// One task's training samples, read from a folder of demo files.
+pub struct DemoSamples {
+    pub samples: Vec<TrainSample>,
+    /// The folder read: `DEMOS/TASK` where it exists, else `DEMOS` itself.
+    pub dir: PathBuf,
+    /// Keyframes whose pose lies outside the scene bounds: no label, so no sample.
+    pub outside: usize,
+    /// The files that could not be read, each with why (only when bad files are skipped).
+    pub skipped: Vec<String>,
+}
+
+/// The samples of `task`'s demos of `split` under `demos` (or `demos/TASK`), with PerAct's
+/// demo augmentation every `every` dense frames (0: keyframes only). A file that cannot be
+/// read is the error, unless `skip_bad`; no sample at all is an error too.
+pub fn load_demo_samples(
+    t: &Transporter,
+    demos: &Path,
+    task: &str,
+    split: Split,
+    skip_bad: bool,
+    every: usize,
+) -> Result<DemoSamples, String> {
+    let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
+    let expected = Expected { task: Some(task.to_string()), split: Some(split) };
+    let stream = SampleStream::open_expecting(&dir, expected).map_err(|e| e.to_string())?;
+    let (mut samples, mut outside, mut skipped) = (Vec::new(), 0, Vec::new());
+    for s in stream.with_demo_augmentation(every) {
+        match s {
+            Ok(s) => match from_demo(t, &s) {
+                Some(x) => samples.push(x),
+                None => outside += 1,
+            },
+            Err(e) if skip_bad => skipped.push(e.to_string()),
+            Err(e) => return Err(format!("{e}\n(pass --skip-bad to train on the other files)")),
+        }
+    }
+    if samples.is_empty() {
+        return Err(format!(
+            "{}: no {} samples (record demos with kt demos --task {task} --split {} --out ...)",
+            dir.display(),
+            split.name(),
+            split.name()
+        ));
+    }
+    Ok(DemoSamples { samples, dir, outside, skipped })
 }
 
 /// A training sample from a recorded keyframe transition, or `None` if the keyframe pose

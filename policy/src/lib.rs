@@ -4,6 +4,7 @@
 
 pub mod act;
 pub mod augment;
+pub mod bench;
 pub mod config;
 pub mod curves;
 pub mod data;

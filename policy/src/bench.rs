@@ -1,0 +1,96 @@
+//! `kt bench policy`: the coarse-to-fine search's size per level against dense scoring, and
+//! inference and SGD-step times on the backend the build selects.
+
+use crate::config::KeyframeTransporterConfig;
+use crate::train::{backend_name, synthetic_sample, Transporter};
+use harness::bench::{peak_resident_bytes, repeat_times, BenchRow};
+
+/// Scene grids up to this side are timed by default; larger configs are sized for a GPU.
+const TIMED_BY_DEFAULT: usize = 48;
+
+/// The benchmark's rows and the model's parameter count. `timings` times configs sized for a
+/// GPU too; `progress` hears what is being timed.
+pub fn policy_benchmarks(
+    cfg: &KeyframeTransporterConfig,
+    timings: bool,
+    repeats: usize,
+    progress: &mut dyn FnMut(&str),
+) -> Result<(Vec<BenchRow>, usize), String> {
+    let mut t = Transporter::new(cfg.clone(), 0)?;
+    let mut rows = Vec::new();
+    let c = cfg.features as f64;
+    let mut total_macs = 0.0;
+    let mut total_candidates = 0.0;
+    for l in 0..cfg.levels {
+        let tr = cfg.translation_res(l) as f64;
+        let k = cfg.kernel_res(l) as f64;
+        let (cands, detail) = if l == 0 {
+            let j = t.geometry.grids[0].len() as f64;
+            (j * tr.powi(3), format!("{}^3 cells x {} rotations", tr, j))
+        } else {
+            let lists = &t.geometry.children[l - 1];
+            let mean = lists.iter().map(|x| x.len()).sum::<usize>() as f64 / lists.len() as f64;
+            (mean * (crate::model::WINDOW as f64).powi(3), format!("6^3 cells x {mean:.1} rotations, {}^3 grid", tr))
+        };
+        let macs = cands * c * k.powi(3);
+        total_macs += macs;
+        total_candidates += cands;
+        rows.push(BenchRow {
+            name: format!("level {l} correlation"),
+            value: format!("{cands:.0} candidates, {macs:.2e} MAC"),
+            detail: format!("{detail}, kernel {}^3 x {} features", k, cfg.features),
+        });
+    }
+    let last = cfg.levels - 1;
+    let dense = t.geometry.grids[last].len() as f64 * (cfg.translation_res(last) as f64).powi(3);
+    let dense_macs = dense * c * (cfg.kernel_res(last) as f64).powi(3);
+    rows.push(BenchRow {
+        name: "coarse to fine, all levels".into(),
+        value: format!("{total_candidates:.0} candidates, {total_macs:.2e} MAC"),
+        detail: String::new(),
+    });
+    rows.push(BenchRow {
+        name: "dense at the final resolution".into(),
+        value: format!("{dense:.2e} candidates, {dense_macs:.2e} MAC"),
+        detail: format!("{:.0}x the coarse-to-fine multiply-adds", dense_macs / total_macs),
+    });
+    if cfg.scene_res <= TIMED_BY_DEFAULT || timings {
+        let backend = backend_name();
+        let samples: Vec<_> = (0..cfg.batch_size as u64).map(|i| synthetic_sample(&t, i)).collect();
+        progress(&format!("timing inference ({repeats} repeats after a warm-up) on {backend}"));
+        t.predict(&samples[0].scene, &samples[0].crop, samples[0].proprio);
+        let fwd = repeat_times(repeats, |i| {
+            let s = &samples[i % samples.len()];
+            t.predict(&s.scene, &s.crop, s.proprio);
+        });
+        progress(&format!("timing SGD steps ({repeats} repeats after a warm-up)"));
+        t.train_step(&samples);
+        let step = repeat_times(repeats, |_| {
+            t.train_step(&samples);
+        });
+        rows.push(BenchRow {
+            name: "inference (one observation)".into(),
+            value: format!("{:.1} ms", fwd.median * 1e3),
+            detail: format!("median of {repeats}; min {:.1} ms; {backend}", fwd.min * 1e3),
+        });
+        rows.push(BenchRow {
+            name: format!("SGD step, batch {}", cfg.batch_size),
+            value: format!("{:.1} ms", step.median * 1e3),
+            detail: format!("median of {repeats}; min {:.1} ms; forward, backward, Adam; {backend}", step.min * 1e3),
+        });
+        if let Some(peak) = peak_resident_bytes() {
+            rows.push(BenchRow {
+                name: "peak host memory".into(),
+                value: format!("{:.2} GiB", peak as f64 / (1u64 << 30) as f64),
+                detail: "resident set high-water mark of this process (GPU memory not included)".into(),
+            });
+        }
+    } else {
+        rows.push(BenchRow {
+            name: "timings".into(),
+            value: "skipped".into(),
+            detail: "this config is sized for a GPU; --timings runs them anyway".into(),
+        });
+    }
+    Ok((rows, burn::module::Module::num_params(&t.model)))
+}
