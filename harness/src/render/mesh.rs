@@ -20,7 +20,8 @@ const MAX_SEGMENTS: usize = 96;
 
 /// Segments around a cylinder of `radius`: the fewest whose flat side facets stay within
 /// [`SURFACE_TOLERANCE`] of it. Triangles are what a software rasteriser spends its time on: a
-/// fixed 48 segments gave a 6 cm capsule 1,248 of them.
+/// fixed 48 segments gave each of the UR5's 5 to 7.5 cm cylinders 192, where 20 to 28 segments
+/// (80 to 112 triangles) stay within the bound.
 pub fn cylinder_segments(radius: f64) -> usize {
     // A chord spanning angle a lies r (1 - cos(a / 2)) inside the circle at its middle.
     round_segments(radius, 2.0)
