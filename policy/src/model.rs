@@ -7,7 +7,7 @@ use crate::nets::UNet3d;
 use crate::sampling::{rotation_table, SampleTable};
 use crate::so3_grid::So3Grid;
 use burn::module::Module;
-use burn::nn::{Linear, LinearConfig};
+use burn::nn::{Initializer, Linear, LinearConfig};
 use burn::tensor::activation::{log_softmax, relu, sigmoid};
 use burn::tensor::module::conv3d;
 use burn::tensor::ops::ConvOptions;
@@ -240,7 +240,14 @@ impl KeyframeTransporter {
                 false,
                 device,
             ),
-            proprio_gain: config.proprio.then(|| LinearConfig::new(PROPRIO_INPUTS, levels * c).init(device)),
+            // Zero weights and bias: every gain starts at exactly 1, so the gripper state and time
+            // begin by changing nothing and the gains grow from what the loss asks of them. With
+            // burn's default (Kaiming-uniform: weights and bias within +-0.71 for two inputs) a
+            // gain started anywhere between about -1.1 and 3.1: some channels switched off or
+            // flipped in sign for one gripper state and not the other.
+            proprio_gain: config.proprio.then(|| {
+                LinearConfig::new(PROPRIO_INPUTS, levels * c).with_initializer(Initializer::Zeros).init(device)
+            }),
             head1: LinearConfig::new(2 * c + if config.proprio { PROPRIO_INPUTS } else { 0 }, config.head_hidden)
                 .init(device),
             head2: LinearConfig::new(config.head_hidden, config.head_hidden).init(device),

@@ -365,6 +365,35 @@ fn the_gripper_state_and_time_reach_the_scores_only_with_proprio() {
 }
 
 #[test]
+fn the_proprio_gains_start_at_one_and_learn_to_depend_on_the_gripper_state() {
+    let mut t = Transporter::new(tiny(), 8).unwrap();
+    let s = synthetic_sample(&t, 33);
+    let device = t.device.clone().without_autodiff();
+    let level0 = |t: &Transporter, p: [f32; 2]| -> Vec<f32> {
+        let out = t.model.valid().forward(
+            &t.geometry,
+            t4(&s.scene, t.config.in_channels, t.config.scene_res, &device),
+            t4(&s.crop, t.config.in_channels, t.config.crop_res, &device),
+            p,
+            None,
+        );
+        out.levels[0].log_probs.clone().into_data().try_into_vec().unwrap()
+    };
+    let change = |t: &Transporter| {
+        let (a, b) = (level0(t, [1.0, 1.0]), level0(t, [-1.0, -0.5]));
+        a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0f32, f32::max)
+    };
+    // Gains of exactly 1: the translation and rotation scores ignore the gripper state at first.
+    assert_eq!(change(&t), 0.0, "the untrained gains already depend on the gripper state");
+    let batch: Vec<TrainSample> =
+        (0..2).map(|i| TrainSample { proprio: [1.0 - 2.0 * i as f32, 0.5], ..synthetic_sample(&t, 33 + i) }).collect();
+    for _ in 0..3 {
+        t.train_step(&batch);
+    }
+    assert!(change(&t) > 1e-5, "after training the gains still ignore the gripper state: {}", change(&t));
+}
+
+#[test]
 fn the_mask_loss_is_summed_over_the_labelled_voxels() {
     let t = Transporter::new(tiny(), 7).unwrap();
     let base = synthetic_sample(&t, 41);
