@@ -778,7 +778,7 @@ struct TrainRun<'a> {
     demo_augmentation_every: usize,
 }
 
-/// `policy::data::load_demo_samples`, with each skipped file reported.
+/// `policy::data::load_demo_samples`, each skipped file reported as it is skipped.
 fn load_samples(
     t: &policy::Transporter,
     demos: &std::path::Path,
@@ -787,11 +787,8 @@ fn load_samples(
     skip_bad: bool,
     every: usize,
 ) -> Result<policy::data::DemoSamples> {
-    let loaded = policy::data::load_demo_samples(t, demos, task, split, skip_bad, every).map_err(anyhow::Error::msg)?;
-    for e in &loaded.skipped {
-        eprintln!("skipped: {e}");
-    }
-    Ok(loaded)
+    policy::data::load_demo_samples(t, demos, task, split, skip_bad, every, &mut |e| eprintln!("skipped: {e}"))
+        .map_err(anyhow::Error::msg)
 }
 
 fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Result<ExitCode> {
@@ -822,7 +819,7 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
                 v.samples.len(),
                 v.dir.display(),
                 v.outside,
-                v.skipped.len()
+                v.skipped
             );
             Some((v.samples, every))
         }
@@ -833,7 +830,7 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
         train.samples.len(),
         train.dir.display(),
         train.outside,
-        train.skipped.len(),
+        train.skipped,
         match run.demo_augmentation_every {
             0 => String::new(),
             k => format!(", a sample every {k} dense frames too"),

@@ -158,6 +158,27 @@ fn kt_train_stops_at_a_bad_demo_unless_told_to_skip_it() {
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("skipped:") && err.contains("b.mcap"), "{err}");
     assert!(stdout.contains("1 bad files skipped"), "{stdout}");
+    // With every file bad, each skipped file's reason still comes before the refusal.
+    let only_bad = dir.join("only_bad");
+    std::fs::create_dir_all(&only_bad).unwrap();
+    std::fs::write(only_bad.join("b.mcap"), &flipped).unwrap();
+    let none = dir.join("none");
+    let (code, _, err) = kt(&[
+        "train",
+        "--task",
+        "push_buttons",
+        "--demos",
+        only_bad.to_str().unwrap(),
+        "--steps",
+        "1",
+        "--out",
+        none.to_str().unwrap(),
+        "--skip-bad",
+    ]);
+    assert_ne!(code, 0);
+    let (skip, refusal) = (err.find("skipped:"), err.find("no train samples"));
+    assert!(skip.is_some() && refusal.is_some() && skip < refusal && err.contains("b.mcap"), "{err}");
+    assert!(!none.exists(), "a checkpoint was written");
     // The checkpoint remembers its task: evaluating it on another task is refused.
     let (code, _, err) =
         kt(&["eval", "--task", "open_drawer", "--policy", &format!("transporter:{o}"), "--episodes", "1"]);

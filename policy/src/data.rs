@@ -82,13 +82,14 @@ pub struct DemoSamples {
     pub dir: PathBuf,
     /// Keyframes whose pose lies outside the scene bounds: no label, so no sample.
     pub outside: usize,
-    /// The files that could not be read, each with why (only when bad files are skipped).
-    pub skipped: Vec<String>,
+    /// How many files could not be read and were skipped (only when bad files are skipped).
+    pub skipped: usize,
 }
 
 /// The samples of `task`'s demos of `split` under `demos` (or `demos/TASK`), with PerAct's
 /// demo augmentation every `every` dense frames (0: keyframes only). A file that cannot be
-/// read is the error, unless `skip_bad`; no sample at all is an error too.
+/// read is the error, unless `skip_bad`: then `on_skip` hears why as soon as it is skipped (so
+/// the reasons are known even when no file can be read). No sample at all is an error too.
 pub fn load_demo_samples(
     t: &Transporter,
     demos: &Path,
@@ -96,18 +97,22 @@ pub fn load_demo_samples(
     split: Split,
     skip_bad: bool,
     every: usize,
+    on_skip: &mut dyn FnMut(&str),
 ) -> Result<DemoSamples, String> {
     let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
     let expected = Expected { task: Some(task.to_string()), split: Some(split) };
     let stream = SampleStream::open_expecting(&dir, expected).map_err(|e| e.to_string())?;
-    let (mut samples, mut outside, mut skipped) = (Vec::new(), 0, Vec::new());
+    let (mut samples, mut outside, mut skipped) = (Vec::new(), 0, 0);
     for s in stream.with_demo_augmentation(every) {
         match s {
             Ok(s) => match from_demo(t, &s) {
                 Some(x) => samples.push(x),
                 None => outside += 1,
             },
-            Err(e) if skip_bad => skipped.push(e.to_string()),
+            Err(e) if skip_bad => {
+                on_skip(&e.to_string());
+                skipped += 1;
+            }
             Err(e) => return Err(format!("{e}\n(pass --skip-bad to train on the other files)")),
         }
     }

@@ -333,6 +333,8 @@ fn the_key_network_downsamples_cell_centred_and_the_query_network_tool_centred()
     assert_eq!((first("key")[1], first("query")[1]), (7, 7));
 }
 
+/// At initialisation the inputs reach the open / collide head only (the gains start at 1, see
+/// the next test); without `proprio` they reach nothing.
 #[test]
 fn the_gripper_state_and_time_reach_the_scores_only_with_proprio() {
     for proprio in [true, false] {

@@ -11,7 +11,8 @@ pub struct Vertex {
 }
 
 /// How far (m) any point of a facet may lie inside the round surface it stands for: it bounds
-/// the rendered depth's error from tessellation. The camera tests allow 1 mm per pixel; at
+/// the rendered depth's error from tessellation (for radii whose segment count is not clamped
+/// at [`MAX_SEGMENTS`]: spheres up to about 0.47 m, cylinders up to about 0.93 m). The camera tests allow 1 mm per pixel; at
 /// 0.75 mm the agreement fell to 99.4% on one view, at 0.5 mm it stays at 99.8% or more.
 pub const SURFACE_TOLERANCE: f64 = 0.0005;
 /// Bounds on the segments around a circle: small radii still look round, large ones stay cheap.
@@ -20,8 +21,8 @@ const MAX_SEGMENTS: usize = 96;
 
 /// Segments around a cylinder of `radius`: the fewest whose flat side facets stay within
 /// [`SURFACE_TOLERANCE`] of it. Triangles are what a software rasteriser spends its time on: a
-/// fixed 48 segments gave each of the UR5's 5 to 7.5 cm cylinders 192, where 20 to 28 segments
-/// (80 to 112 triangles) stay within the bound.
+/// fixed 48 segments gave each of the robot's 3.75 to 7.5 cm cylinders 192, where 20 to 28
+/// segments (80 to 112 triangles) stay within the bound.
 pub fn cylinder_segments(radius: f64) -> usize {
     // A chord spanning angle a lies r (1 - cos(a / 2)) inside the circle at its middle.
     round_segments(radius, 2.0)
@@ -67,12 +68,34 @@ fn flat_triangle(out: &mut Vec<Vertex>, a: [f32; 3], b: [f32; 3], c: [f32; 3]) {
     out.extend([v(a, n), v(b, n), v(c, n)]);
 }
 
+/// Cosine and sine of boundary `j` of `segments` around a circle. Boundary `segments` is
+/// boundary 0 again, with the same bits, so the last facet meets the first without a crack
+/// (back faces are culled: a crack would show what lies behind).
+fn around(j: usize, segments: usize) -> (f32, f32) {
+    let a = TAU * (j % segments) as f32 / segments as f32;
+    (a.cos(), a.sin())
+}
+
+/// Sine and cosine of ring `i` of `rings`' angle from the north pole: exact at the poles and at
+/// the equator, where a capsule's ends meet its side.
+fn polar(i: usize, rings: usize) -> (f32, f32) {
+    if i == 0 {
+        (0.0, 1.0)
+    } else if i == rings {
+        (0.0, -1.0)
+    } else if 2 * i == rings {
+        (1.0, 0.0)
+    } else {
+        let theta = PI * i as f32 / rings as f32;
+        (theta.sin(), theta.cos())
+    }
+}
+
 /// Points on a sphere of radius `r` at ring `i` of `rings` (0 = north pole) and segment `j` of
 /// `segments`, shifted by `dz`.
 fn sphere_point(r: f32, i: usize, j: usize, rings: usize, segments: usize, dz: f32) -> ([f32; 3], [f32; 3]) {
-    let theta = PI * i as f32 / rings as f32;
-    let phi = TAU * j as f32 / segments as f32;
-    let n = [theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()];
+    let ((s, c), (cos, sin)) = (polar(i, rings), around(j, segments));
+    let n = [s * cos, s * sin, c];
     ([r * n[0], r * n[1], r * n[2] + dz], n)
 }
 
@@ -108,8 +131,8 @@ fn sphere_band(out: &mut Vec<Vertex>, r: f32, from: usize, to: usize, segments: 
 
 fn cylinder_side(out: &mut Vec<Vertex>, r: f32, h: f32, segments: usize) {
     for j in 0..segments {
-        let (a0, a1) = (TAU * j as f32 / segments as f32, TAU * (j + 1) as f32 / segments as f32);
-        let (n0, n1) = ([a0.cos(), a0.sin(), 0.0], [a1.cos(), a1.sin(), 0.0]);
+        let ((c0, s0), (c1, s1)) = (around(j, segments), around(j + 1, segments));
+        let (n0, n1) = ([c0, s0, 0.0], [c1, s1, 0.0]);
         let p = |n: [f32; 3], z: f32| ([r * n[0], r * n[1], z], n);
         quad(out, p(n0, -h), p(n1, -h), p(n1, h), p(n0, h));
     }
@@ -138,8 +161,8 @@ pub fn tessellate(g: &Geometry) -> Vec<Vertex> {
             let (r, h, n) = (*radius as f32, *half_length as f32, cylinder_segments(*radius));
             cylinder_side(&mut out, r, h, n);
             for j in 0..n {
-                let (a0, a1) = (TAU * j as f32 / n as f32, TAU * (j + 1) as f32 / n as f32);
-                let (p0, p1) = ([r * a0.cos(), r * a0.sin()], [r * a1.cos(), r * a1.sin()]);
+                let ((c0, s0), (c1, s1)) = (around(j, n), around(j + 1, n));
+                let (p0, p1) = ([r * c0, r * s0], [r * c1, r * s1]);
                 flat_triangle(&mut out, [0.0, 0.0, h], [p0[0], p0[1], h], [p1[0], p1[1], h]);
                 flat_triangle(&mut out, [0.0, 0.0, -h], [p1[0], p1[1], -h], [p0[0], p0[1], -h]);
             }
@@ -254,6 +277,26 @@ mod tests {
     }
 
     #[test]
+    fn every_primitive_is_closed_every_edge_met_once_in_each_direction() {
+        // Back faces are culled, so a missing triangle or a seam whose two sides do not share
+        // their corners exactly would show the background through the surface.
+        use std::collections::HashMap;
+        let key = |p: [f32; 3]| p.map(|x| (x + 0.0).to_bits());
+        for g in primitives() {
+            let mut edges: HashMap<([u32; 3], [u32; 3]), usize> = HashMap::new();
+            for t in tessellate(&g).chunks_exact(3) {
+                for k in 0..3 {
+                    *edges.entry((key(t[k].position), key(t[(k + 1) % 3].position))).or_default() += 1;
+                }
+            }
+            for (&(a, b), &n) in &edges {
+                assert_eq!(n, 1, "{g:?}: edge {a:?} -> {b:?} used {n} times");
+                assert_eq!(edges.get(&(b, a)), Some(&1), "{g:?}: edge {a:?} -> {b:?} has no opposite");
+            }
+        }
+    }
+
+    #[test]
     fn segment_counts_grow_with_the_radius_within_their_bounds() {
         assert_eq!(cylinder_segments(0.0), MIN_SEGMENTS);
         assert_eq!(cylinder_segments(f64::NAN), MIN_SEGMENTS);
@@ -265,7 +308,7 @@ mod tests {
             assert!(sphere_segments(i as f64 * 0.001) >= n, "a sphere needs at least a cylinder's segments");
             last = n;
         }
-        // The UR5's links, 5 to 7.5 cm: far fewer than the 48 segments they had.
+        // A UR5 link's 6 cm: far fewer than the 48 segments it had.
         assert_eq!(cylinder_segments(0.06), 28);
     }
 }

@@ -4,8 +4,8 @@
 //! two copies bring colour and depth back. Geometry is uploaded once per scene; each frame
 //! writes only the model matrices and camera matrices. Every vertex carries the index of its
 //! part (one link visual, object part or fixture), whose pose and colour the shader looks up,
-//! so a camera draws the whole scene in one or two draw calls: on a software rasteriser each
-//! draw call has a fixed cost.
+//! so a camera draws up to 128 parts in one or two draw calls (outward-wound, two-sided): on a
+//! software rasteriser each draw call has a fixed cost.
 
 mod mesh;
 
@@ -576,8 +576,8 @@ impl Renderer {
                         for px in data[span.clone()].chunks_exact(4) {
                             rgb.extend_from_slice(&px[..3]);
                         }
-                        // 0 is the cleared value: nothing was drawn there. Rows start at
-                        // multiples of 256 bytes, so they read as u32 in place.
+                        // 0 is the cleared value: nothing was drawn there. Every row and
+                        // camera starts at a multiple of 4 bytes, so they read as u32 in place.
                         let bits: &[u32] = bytemuck::cast_slice(&data[plane + span.start..plane + span.end]);
                         depth.extend(bits.iter().map(|&b| if b == 0 { far } else { f32::from_bits(b) }));
                     }
