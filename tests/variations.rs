@@ -1,38 +1,72 @@
-//! Every RLBench variation of every task: its scripted demonstration succeeds on at least 19 of
-//! 20 seeds, and each variation states its language goals.
+//! Every RLBench variation of every task: its scripted demonstration succeeds, and each
+//! variation states its language goals.
+//!
+//! A task runs at least [`EPISODES`] episodes in all, spread over its variations, and every
+//! variation at least [`MIN_SEEDS`] seeds (at most [`MAX_SEEDS`]): a task with 3 variations runs
+//! 20 seeds of each, one with 60 variations 5 of each. Tasks with many variations vary a
+//! colour, a size or a count over the same randomised scenes, so a few seeds a variation check
+//! that each one is named and solvable, and the task's total checks the script's reliability.
+//! A variation may fail at most once in 20 episodes (at least once), and the task at most 5%
+//! of its episodes.
 
 use harness::env::{rollout, Env, EnvConfig, NoRolloutHooks};
 use harness::eval::ScriptedPolicy;
 
-const SEEDS: u64 = 20;
+const EPISODES: u64 = 60;
+const MIN_SEEDS: u64 = 5;
+const MAX_SEEDS: u64 = 20;
+
+/// Seeds per variation for a task of `variations` variations.
+fn seeds_per_variation(variations: usize) -> u64 {
+    EPISODES.div_ceil(variations as u64).clamp(MIN_SEEDS, MAX_SEEDS)
+}
 
 /// `distinct_goals`: how many different lists of language goals RLBench's variations give.
 fn every_variation_succeeds(task: &str, variations: usize, distinct_goals: usize) {
     let t = tasks::by_name(task).unwrap();
     assert_eq!(t.variation_count(), variations, "{task}: RLBench defines {variations} variations");
     let mut env = Env::new(t.clone(), EnvConfig { render: false, ..Default::default() });
+    let seeds = seeds_per_variation(variations);
+    let allowed = seeds.div_ceil(20);
     let mut bad = Vec::new();
     let mut goals = std::collections::HashSet::new();
+    let mut failed = 0;
     for v in 0..variations {
-        let mut ok = 0;
         let mut failures = Vec::new();
-        for seed in 0..SEEDS {
+        for seed in 0..seeds {
             let r = rollout(&mut env, &mut ScriptedPolicy::default(), seed, v, &mut NoRolloutHooks);
             assert_eq!(r.info.variation, v);
             assert!(!r.info.descriptions.is_empty(), "{task} v{v}: no language goal");
             goals.insert(r.info.descriptions.clone());
-            if r.success {
-                ok += 1;
-            } else {
+            if !r.success {
                 failures.push(format!("seed {seed}: {:?} {}\n{}", r.info.failure, r.info.detail, r.info.evaluation));
             }
         }
-        if ok < 19 {
-            bad.push(format!("{task} variation {v}: {ok}/{SEEDS}\n{}", failures.join("\n")));
+        failed += failures.len() as u64;
+        if failures.len() as u64 > allowed {
+            bad.push(format!(
+                "{task} variation {v}: {} of {seeds} failed (at most {allowed} may)\n{}",
+                failures.len(),
+                failures.join("\n")
+            ));
         }
+    }
+    let total = seeds * variations as u64;
+    if failed * 20 > total {
+        bad.push(format!("{task}: {failed} of {total} episodes failed, more than 5%"));
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
     assert_eq!(goals.len(), distinct_goals, "{task}: distinct language goals");
+}
+
+#[test]
+fn seeds_cover_every_variation_and_the_task_total() {
+    assert_eq!(seeds_per_variation(1), 20);
+    assert_eq!(seeds_per_variation(3), 20);
+    assert_eq!(seeds_per_variation(4), 15);
+    assert_eq!(seeds_per_variation(9), 7);
+    assert_eq!(seeds_per_variation(20), 5);
+    assert_eq!(seeds_per_variation(60), 5);
 }
 
 #[test]

@@ -20,18 +20,33 @@ impl TransporterPolicy {
     /// current tool pose, the gripper state and time, coarse-to-fine argmax, and the open /
     /// ignore-collision decisions.
     pub fn act(&self, obs: &Observation) -> Keyframe {
+        self.act_batch(std::slice::from_ref(obs)).pop().expect("a batch of one")
+    }
+
+    /// [`Self::act`] for several observations (of different episodes) in one forward pass of
+    /// the U-Nets; keyframe i is the one `act` gives for observation i alone.
+    pub fn act_batch(&self, observations: &[Observation]) -> Vec<Keyframe> {
         let cfg = &self.transporter.config;
-        let grid = scene_grid(obs, cfg.scene_res);
-        let crop = crop_at(cfg, &grid, &obs.tcp);
-        let (choices, open, ignore) = self.transporter.predict(&scene_input(cfg, grid), &crop, proprio(obs));
-        let pose =
-            self.transporter.choice_pose(choices.last().expect("at least one level"), SCENE_MIN.map(|v| v as f64));
-        Keyframe {
-            pose,
-            gripper_open: if open { 1.0 } else { 0.0 },
-            ignore_collisions: ignore,
-            motion: Motion::LinearOrPlanned,
-        }
+        let inputs: Vec<(Vec<f32>, Vec<f32>, [f32; 2])> = observations
+            .iter()
+            .map(|obs| {
+                let grid = scene_grid(obs, cfg.scene_res);
+                let crop = crop_at(cfg, &grid, &obs.tcp);
+                (scene_input(cfg, grid), crop, proprio(obs))
+            })
+            .collect();
+        let borrowed: Vec<(&[f32], &[f32], [f32; 2])> = inputs.iter().map(|(s, c, p)| (&s[..], &c[..], *p)).collect();
+        let origin = SCENE_MIN.map(|v| v as f64);
+        self.transporter
+            .predict_batch(&borrowed)
+            .into_iter()
+            .map(|(choices, open, ignore)| Keyframe {
+                pose: self.transporter.choice_pose(choices.last().expect("at least one level"), origin),
+                gripper_open: if open { 1.0 } else { 0.0 },
+                ignore_collisions: ignore,
+                motion: Motion::LinearOrPlanned,
+            })
+            .collect()
     }
 }
 

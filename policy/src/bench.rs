@@ -63,6 +63,11 @@ pub fn policy_benchmarks(
             let s = &samples[i % samples.len()];
             t.predict(&s.scene, &s.crop, s.proprio);
         });
+        let inputs: Vec<(&[f32], &[f32], [f32; 2])> =
+            samples.iter().map(|s| (&s.scene[..], &s.crop[..], s.proprio)).collect();
+        let together = repeat_times(repeats, |_| {
+            t.predict_batch(&inputs);
+        });
         progress(&format!("timing SGD steps ({repeats} repeats after a warm-up)"));
         t.train_step(&samples);
         let step = repeat_times(repeats, |_| {
@@ -72,6 +77,11 @@ pub fn policy_benchmarks(
             name: "inference (one observation)".into(),
             value: format!("{:.1} ms", fwd.median * 1e3),
             detail: format!("median of {repeats}; min {:.1} ms; {backend}", fwd.min * 1e3),
+        });
+        rows.push(BenchRow {
+            name: format!("inference (batch of {})", inputs.len()),
+            value: format!("{:.1} ms per observation", together.median * 1e3 / inputs.len() as f64),
+            detail: format!("median of {repeats}: {:.1} ms per batch; {backend}", together.median * 1e3),
         });
         rows.push(BenchRow {
             name: format!("SGD step, batch {}", cfg.batch_size),

@@ -207,11 +207,20 @@ pub fn correlate_window(key: Tensor<4>, kernels: Tensor<5>, start: [i64; 3]) -> 
     out.reshape([n])
 }
 
-/// Average of `m` ([1, n, n, n]) over the 3x3x3 cells around each stride-2 cell, the same
+/// Average of `m` ([B, 1, n, n, n]) over the 3x3x3 cells around each stride-2 cell, the same
 /// geometry as the U-Net's downsampling (33 -> 17 -> 9).
-fn pool_mask(m: Tensor<4>, device: &Device) -> Tensor<4> {
+fn pool_mask(m: Tensor<5>, device: &Device) -> Tensor<5> {
     let w: Tensor<5> = Tensor::ones([1, 1, 3, 3, 3], device) / 27.0;
-    conv3d(m.unsqueeze::<5>(), w, None, ConvOptions::new([2, 2, 2], [1, 1, 1], [1, 1, 1], 1)).squeeze_dim::<4>(0)
+    conv3d(m, w, None, ConvOptions::new([2, 2, 2], [1, 1, 1], [1, 1, 1], 1))
+}
+
+/// One sample's share of a batched U-Net pass: key features per level [C, T, T, T] (scaled by
+/// the proprio gains), query features per level [C, k, k, k] (multiplied by the mask) and the
+/// mask logits [Q^3].
+pub struct SampleFeatures {
+    pub keys: Vec<Tensor<4>>,
+    pub queries: Vec<Tensor<4>>,
+    pub mask_logits: Option<Tensor<1>>,
 }
 
 impl KeyframeTransporter {
@@ -256,7 +265,7 @@ impl KeyframeTransporter {
     }
 
     /// Key features per level [C, T, T, T] (scaled by the proprio gains), query features per
-    /// level [C, k, k, k] (already multiplied by the mask), and the mask logits.
+    /// level [C, k, k, k] (already multiplied by the mask), and the mask logits, of one sample.
     pub fn features(
         &self,
         geo: &Geometry,
@@ -264,40 +273,65 @@ impl KeyframeTransporter {
         crop: Tensor<4>,
         proprio: [f32; 2],
     ) -> (Vec<Tensor<4>>, Vec<Tensor<4>>, Option<Tensor<1>>) {
+        let mut all = self.features_batch(geo, scene.unsqueeze::<5>(), crop.unsqueeze::<5>(), &[proprio]);
+        let one = all.pop().expect("a batch of one");
+        (one.keys, one.queries, one.mask_logits)
+    }
+
+    /// [`Self::features`] of a batch: `scenes` [B, in_channels, S, S, S], `crops`
+    /// [B, in_channels, Q, Q, Q] and one proprio pair per sample. Both U-Nets run once on the
+    /// whole batch (their instance norms are per sample, so each sample's features are those
+    /// it gets alone); the result is split per sample for the correlations.
+    pub fn features_batch(
+        &self,
+        geo: &Geometry,
+        scenes: Tensor<5>,
+        crops: Tensor<5>,
+        proprio: &[[f32; 2]],
+    ) -> Vec<SampleFeatures> {
         let cfg = &geo.config;
-        let device = scene.device();
-        let (mut keys, _) = self.key.forward(scene.unsqueeze::<5>());
+        let device = scenes.device();
+        let b = scenes.dims()[0];
+        assert_eq!(proprio.len(), b, "one proprio pair per sample");
+        assert_eq!(crops.dims()[0], b, "one crop per scene");
+        let (mut keys, _) = self.key.forward(scenes);
         if let Some(gain) = &self.proprio_gain {
             // 1 + a learned linear map: a per-channel scale, the same at every cell.
-            let p = float_tensor(proprio.to_vec(), [1, PROPRIO_INPUTS], &device);
-            let gains = gain.forward(p).reshape([cfg.levels, cfg.features]);
+            let p = float_tensor(proprio.iter().flatten().copied().collect(), [b, PROPRIO_INPUTS], &device);
+            let gains = gain.forward(p).reshape([b, cfg.levels, cfg.features]);
             for (l, k) in keys.iter_mut().enumerate() {
-                let g = gains.clone().slice([l..l + 1, 0..cfg.features]).reshape([1, cfg.features, 1, 1, 1]) + 1.0;
+                let g =
+                    gains.clone().slice([0..b, l..l + 1, 0..cfg.features]).reshape([b, cfg.features, 1, 1, 1]) + 1.0;
                 let dims = k.dims();
                 *k = k.clone() * g.expand(dims);
             }
         }
-        let (mut queries, mask) = self.query.forward(crop.unsqueeze::<5>());
-        let mask_logits = mask.map(|m| {
-            let n = m.dims().iter().product::<usize>();
-            m.reshape([n])
-        });
-        if let Some(m) = &mask_logits {
+        let (mut queries, mask) = self.query.forward(crops);
+        if let Some(m) = &mask {
             // Multiply each level's query features by the mask, pooled to that level's size.
-            let q = cfg.crop_res;
-            let mut pooled = sigmoid(m.clone()).reshape([1, q, q, q]);
+            let mut pooled = sigmoid(m.clone());
             for l in (0..cfg.levels).rev() {
-                let [b, ch, k, _, _] = queries[l].dims();
-                let p = pooled.clone().reshape([1, 1, k, k, k]);
-                queries[l] = queries[l].clone() * p.expand([b, ch, k, k, k]);
+                let dims = queries[l].dims();
+                queries[l] = queries[l].clone() * pooled.clone().expand(dims);
                 if l > 0 {
                     pooled = pool_mask(pooled, &device);
                 }
             }
         }
-        let keys = keys.into_iter().map(|k| k.squeeze_dim::<4>(0)).collect();
-        let queries = queries.into_iter().map(|q| q.squeeze_dim::<4>(0)).collect();
-        (keys, queries, mask_logits)
+        let q = cfg.crop_res;
+        (0..b)
+            .map(|i| {
+                let one = |t: &Tensor<5>| {
+                    let [_, c, n1, n2, n3] = t.dims();
+                    t.clone().slice([i..i + 1, 0..c, 0..n1, 0..n2, 0..n3]).reshape([c, n1, n2, n3])
+                };
+                SampleFeatures {
+                    keys: keys.iter().map(one).collect(),
+                    queries: queries.iter().map(one).collect(),
+                    mask_logits: mask.as_ref().map(|m| one(m).reshape([q * q * q])),
+                }
+            })
+            .collect()
     }
 
     /// Scores one sample. `scene` is [in_channels, S, S, S], `crop` [in_channels, Q, Q, Q],
@@ -312,9 +346,34 @@ impl KeyframeTransporter {
         proprio: [f32; 2],
         teacher: Option<&Label>,
     ) -> Output {
+        let teachers = teacher.map(std::slice::from_ref);
+        let mut all = self.forward_batch(geo, scene.unsqueeze::<5>(), crop.unsqueeze::<5>(), &[proprio], teachers);
+        all.pop().expect("a batch of one")
+    }
+
+    /// [`Self::forward`] of a batch (shapes as in [`Self::features_batch`]), with one label per
+    /// sample or none: the U-Nets run once for the batch, the correlations and the head per
+    /// sample.
+    pub fn forward_batch(
+        &self,
+        geo: &Geometry,
+        scenes: Tensor<5>,
+        crops: Tensor<5>,
+        proprio: &[[f32; 2]],
+        teachers: Option<&[Label]>,
+    ) -> Vec<Output> {
+        if let Some(t) = teachers {
+            assert_eq!(t.len(), proprio.len(), "one label per sample");
+        }
+        let features = self.features_batch(geo, scenes, crops, proprio);
+        features.into_iter().enumerate().map(|(i, f)| self.score(geo, f, proprio[i], teachers.map(|t| &t[i]))).collect()
+    }
+
+    /// One sample's levels, coarse to fine, and its open / collide head.
+    fn score(&self, geo: &Geometry, features: SampleFeatures, proprio: [f32; 2], teacher: Option<&Label>) -> Output {
         let cfg = &geo.config;
-        let device = scene.device();
-        let (keys, queries, mask_logits) = self.features(geo, scene, crop, proprio);
+        let SampleFeatures { keys, queries, mask_logits } = features;
+        let device = keys[0].device();
         let mut levels = Vec::with_capacity(cfg.levels);
         let mut parent: Option<Choice> = None;
         for l in 0..cfg.levels {

@@ -31,6 +31,9 @@ pub struct TrainSample {
     pub mask_labels: Option<Vec<i8>>,
 }
 
+/// What inference chose: the cell and rotation at every level, then open and ignore-collisions.
+pub type Prediction = (Vec<Choice>, bool, bool);
+
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepStats {
     pub step: usize,
@@ -108,10 +111,6 @@ pub fn backend_name() -> &'static str {
     }
 }
 
-fn tensor4(data: &[f32], c: usize, n: usize, device: &Device) -> Tensor<4> {
-    Tensor::from_data(TensorData::new(data.to_vec(), [c, n, n, n]), device)
-}
-
 /// A model whose weights are drawn from `seed`.
 ///
 /// The backend's generator is one per process, so seeding it and drawing from it happen under
@@ -144,20 +143,40 @@ impl Transporter {
         Ok(Self { optimizer: AdamConfig::new().init(), config, geometry, model, step: 0, seed, task: None, device })
     }
 
-    fn inputs(&self, s: &TrainSample) -> (Tensor<4>, Tensor<4>) {
-        let c = self.config.in_channels;
+    /// The batch's scene grids [B, C, S, S, S] and crops [B, C, Q, Q, Q] on `device`.
+    fn batch_inputs<'a>(
+        &self,
+        samples: impl Iterator<Item = (&'a [f32], &'a [f32])>,
+        device: &Device,
+    ) -> (Tensor<5>, Tensor<5>) {
+        let (c, s, q) = (self.config.in_channels, self.config.scene_res, self.config.crop_res);
+        let (mut scenes, mut crops, mut b) = (Vec::new(), Vec::new(), 0);
+        for (scene, crop) in samples {
+            assert_eq!(scene.len(), c * s * s * s, "scene grid of {c} x {s}^3 values");
+            assert_eq!(crop.len(), c * q * q * q, "in-hand crop of {c} x {q}^3 values");
+            scenes.extend_from_slice(scene);
+            crops.extend_from_slice(crop);
+            b += 1;
+        }
         (
-            tensor4(&s.scene, c, self.config.scene_res, &self.device),
-            tensor4(&s.crop, c, self.config.crop_res, &self.device),
+            Tensor::from_data(TensorData::new(scenes, [b, c, s, s, s]), device),
+            Tensor::from_data(TensorData::new(crops, [b, c, q, q, q]), device),
         )
     }
 
-    /// The loss of one sample (teacher-forced), and which levels and heads it got right.
-    /// The loss of one sample, each level's teacher-forced choice, and whether the open and
-    /// collide heads chose their labels.
-    fn sample_loss(&self, s: &TrainSample) -> (Tensor<1>, Vec<Choice>, bool, bool) {
-        let (scene, crop) = self.inputs(s);
-        let out: Output = self.model.forward(&self.geometry, scene, crop, s.proprio, Some(&s.label));
+    /// Each sample's loss (teacher-forced), each level's teacher-forced choice, and whether the
+    /// open and collide heads chose their labels; the U-Nets run once for the whole batch.
+    fn batch_losses(&self, batch: &[TrainSample]) -> Vec<(Tensor<1>, Vec<Choice>, bool, bool)> {
+        let (scenes, crops) = self.batch_inputs(batch.iter().map(|s| (&s.scene[..], &s.crop[..])), &self.device);
+        let proprio: Vec<[f32; 2]> = batch.iter().map(|s| s.proprio).collect();
+        let labels: Vec<Label> = batch.iter().map(|s| s.label.clone()).collect();
+        let outputs = self.model.forward_batch(&self.geometry, scenes, crops, &proprio, Some(&labels));
+        batch.iter().zip(outputs).map(|(s, out)| self.sample_loss(s, out)).collect()
+    }
+
+    /// The loss of one sample from its forward pass `out`, each level's teacher-forced choice,
+    /// and whether the open and collide heads chose their labels.
+    fn sample_loss(&self, s: &TrainSample, out: Output) -> (Tensor<1>, Vec<Choice>, bool, bool) {
         let mut loss: Option<Tensor<1>> = None;
         let mut add = |t: Tensor<1>| {
             loss = Some(match loss.take() {
@@ -202,8 +221,9 @@ impl Transporter {
             level_near: vec![0.0; levels],
             ..HeldOut::default()
         };
-        for s in samples {
-            let (loss, chosen, o, c) = self.sample_loss(s);
+        let per_pass = self.config.batch_size.max(1);
+        let losses = samples.chunks(per_pass).flat_map(|chunk| self.batch_losses(chunk));
+        for (s, (loss, chosen, o, c)) in samples.iter().zip(losses) {
             let value: f32 = loss.into_scalar();
             e.loss += value as f64;
             for (l, choice) in chosen.iter().enumerate() {
@@ -278,8 +298,7 @@ impl Transporter {
         let mut total: Option<Tensor<1>> = None;
         let mut level_hits = vec![0usize; self.config.levels];
         let (mut open_hits, mut collide_hits) = (0, 0);
-        for s in batch {
-            let (loss, chosen, o, c) = self.sample_loss(s);
+        for (s, (loss, chosen, o, c)) in batch.iter().zip(self.batch_losses(batch)) {
             total = Some(match total {
                 None => loss,
                 Some(t) => t + loss,
@@ -307,21 +326,32 @@ impl Transporter {
 
     /// Coarse-to-fine inference: the chosen cell and rotation at every level, and the open and
     /// ignore-collision decisions.
-    pub fn predict(&self, scene: &[f32], crop: &[f32], proprio: [f32; 2]) -> (Vec<Choice>, bool, bool) {
+    pub fn predict(&self, scene: &[f32], crop: &[f32], proprio: [f32; 2]) -> Prediction {
+        self.predict_batch(&[(scene, crop, proprio)]).pop().expect("a batch of one")
+    }
+
+    /// [`Self::predict`] for several observations at once: one U-Net pass for the batch, then
+    /// each sample's coarse-to-fine search from its own argmax. Each result is the one
+    /// [`Self::predict`] gives for that observation alone.
+    pub fn predict_batch(&self, inputs: &[(&[f32], &[f32], [f32; 2])]) -> Vec<Prediction> {
+        if inputs.is_empty() {
+            return Vec::new();
+        }
         let model = self.model.valid();
         let plain = self.device.clone().without_autodiff();
-        let out = model.forward(
-            &self.geometry,
-            tensor4(scene, self.config.in_channels, self.config.scene_res, &plain),
-            tensor4(crop, self.config.in_channels, self.config.crop_res, &plain),
-            proprio,
-            None,
-        );
-        let choices = out.levels.iter().map(|l| l.argmax()).collect::<Vec<_>>();
-        // Each level's argmax was taken with the previous level's argmax as parent.
-        let open = out.open.argmax(0).into_scalar::<i64>() == 1;
-        let collide = out.collide.argmax(0).into_scalar::<i64>() == 1;
-        (choices, open, collide)
+        let (scenes, crops) = self.batch_inputs(inputs.iter().map(|(s, c, _)| (*s, *c)), &plain);
+        let proprio: Vec<[f32; 2]> = inputs.iter().map(|i| i.2).collect();
+        model
+            .forward_batch(&self.geometry, scenes, crops, &proprio, None)
+            .into_iter()
+            .map(|out| {
+                // Each level's argmax was taken with the previous level's argmax as parent.
+                let choices = out.levels.iter().map(|l| l.argmax()).collect::<Vec<_>>();
+                let open = out.open.argmax(0).into_scalar::<i64>() == 1;
+                let collide = out.collide.argmax(0).into_scalar::<i64>() == 1;
+                (choices, open, collide)
+            })
+            .collect()
     }
 
     /// The world pose of a finest-level choice: the cell centre and the grid rotation.

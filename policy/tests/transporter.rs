@@ -34,7 +34,8 @@ type Trained = (Transporter, Vec<TrainSample>, StepStats);
 
 /// The tiny model trained on 8 synthetic samples until every level and head is right, shared
 /// by the tests that need a model with a clear preference (an untrained one has near-ties that
-/// float rounding on another backend can flip).
+/// float rounding on another backend can flip). On lavapipe the training takes far too long, so
+/// CI runs these tests on Flex only (`.ci/run` names them).
 fn trained() -> MutexGuard<'static, Trained> {
     static TRAINED: OnceLock<Mutex<Trained>> = OnceLock::new();
     TRAINED
@@ -136,6 +137,71 @@ fn rotating_the_in_hand_features_moves_the_chosen_rotation_to_compensate() {
         let err = angle_between(grid.rotations[chosen], expected).to_degrees();
         assert!(err <= grid.spacing().to_degrees(), "g2 {g2}: chosen rotation is {err:.1} deg from a g2^-1");
     }
+}
+
+/// Values of a 1-D tensor.
+fn values(t: &Tensor<1>) -> Vec<f32> {
+    t.clone().into_data().convert::<f32>().try_into_vec().unwrap()
+}
+
+fn max_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+}
+
+#[test]
+fn a_batched_pass_gives_each_sample_what_it_gets_alone() {
+    let t = Transporter::new(tiny(), 6).unwrap();
+    let cfg = t.config.clone();
+    let (c, s, q) = (cfg.in_channels, cfg.scene_res, cfg.crop_res);
+    let mut samples: Vec<TrainSample> = (0..3).map(|i| synthetic_sample(&t, 300 + i)).collect();
+    // Different gripper states and times, so the proprio gains differ within the batch too.
+    samples[1].proprio = [-1.0, 0.5];
+    let device = t.device.clone();
+    let stack = |pick: &dyn Fn(&TrainSample) -> &Vec<f32>, n: usize| -> Tensor<5> {
+        let v: Vec<f32> = samples.iter().flat_map(|x| pick(x).iter().copied()).collect();
+        Tensor::from_data(TensorData::new(v, [samples.len(), c, n, n, n]), &device)
+    };
+    let proprio: Vec<[f32; 2]> = samples.iter().map(|x| x.proprio).collect();
+    let labels: Vec<_> = samples.iter().map(|x| x.label.clone()).collect();
+    let batched =
+        t.model.forward_batch(&t.geometry, stack(&|x| &x.scene, s), stack(&|x| &x.crop, q), &proprio, Some(&labels));
+    assert_eq!(batched.len(), 3);
+    for (i, (x, b)) in samples.iter().zip(&batched).enumerate() {
+        let alone = t.model.forward(
+            &t.geometry,
+            t4(&x.scene, c, s, &device),
+            t4(&x.crop, c, q, &device),
+            x.proprio,
+            Some(&x.label),
+        );
+        for l in 0..cfg.levels {
+            assert_eq!(b.levels[l].layout, alone.levels[l].layout, "sample {i} level {l}");
+            let d = max_diff(&values(&b.levels[l].log_probs), &values(&alone.levels[l].log_probs));
+            assert!(d < 1e-4, "sample {i} level {l}: log-probabilities differ by {d}");
+        }
+        assert!(max_diff(&values(&b.open), &values(&alone.open)) < 1e-5, "sample {i} open");
+        assert!(max_diff(&values(&b.collide), &values(&alone.collide)) < 1e-5, "sample {i} collide");
+        let (mb, ma) = (b.mask_logits.as_ref().unwrap(), alone.mask_logits.as_ref().unwrap());
+        assert!(max_diff(&values(mb), &values(ma)) < 1e-5, "sample {i} mask");
+    }
+}
+
+#[test]
+fn batched_inference_chooses_for_each_observation_what_it_chooses_alone() {
+    // On the trained model: an untrained one has near-ties that rounding could flip. An empty
+    // batch is an empty answer.
+    let guard = trained();
+    let (t, samples, _) = &*guard;
+    let inputs: Vec<(&[f32], &[f32], [f32; 2])> =
+        samples.iter().map(|x| (&x.scene[..], &x.crop[..], x.proprio)).collect();
+    let together = t.predict_batch(&inputs);
+    assert_eq!(together.len(), samples.len());
+    for (x, p) in samples.iter().zip(&together) {
+        assert_eq!(*p, t.predict(&x.scene, &x.crop, x.proprio));
+        assert_eq!(p.0, x.label.levels);
+    }
+    assert!(t.predict_batch(&[]).is_empty());
 }
 
 #[test]
