@@ -93,7 +93,7 @@ enum Command {
         /// Folder of demo files (DIR/TASK/*.mcap, or DIR/*.mcap).
         #[arg(long)]
         demos: PathBuf,
-        /// A preset (cpu-small, paper) or a config JSON file.
+        /// A preset (cpu-small, cpu-medium, paper) or a config JSON file.
         #[arg(long, default_value = "cpu-small")]
         config: String,
         /// Total Adam steps; with --resume, the run goes on until the checkpoint reaches it.
@@ -762,7 +762,10 @@ fn policy_config(name: &str) -> Result<policy::KeyframeTransporterConfig> {
     if path.is_file() {
         return policy::KeyframeTransporterConfig::from_json_file(path).map_err(anyhow::Error::msg);
     }
-    bail!("unknown config \"{name}\": use cpu-small, paper, or a config JSON file")
+    bail!(
+        "unknown config \"{name}\": use {}, or a config JSON file",
+        policy::KeyframeTransporterConfig::PRESETS.join(", ")
+    )
 }
 
 /// How one `kt train` run goes.

@@ -1,4 +1,4 @@
-//! The model's sizes, in one `Config` with two presets.
+//! The model's sizes, in one `Config` with three presets.
 
 use burn::config::Config;
 
@@ -84,10 +84,22 @@ impl KeyframeTransporterConfig {
         Self::new(2, 24, 9, 0, 16, vec![16, 32]).with_head_hidden(64).with_learning_rate(1e-3)
     }
 
+    /// Three levels to the paper's 2.1 cm cells and 15 degree rotations, sized for a 2-core
+    /// CPU: 12^3 -> 24^3 -> 48^3 translations (8.3, 4.2, 2.1 cm cells), 72 -> 576 -> 4,608
+    /// rotations (60, 30, 15 degrees), a 17^3 in-hand crop (35 cm), 16 features, U-Net stages
+    /// of 8, 16 and 32 channels.
+    pub fn cpu_medium() -> Self {
+        Self::new(3, 48, 17, 0, 16, vec![8, 16, 32]).with_head_hidden(64).with_learning_rate(1e-3)
+    }
+
+    /// The names [`Self::preset`] knows.
+    pub const PRESETS: [&'static str; 3] = ["cpu-small", "cpu-medium", "paper"];
+
     pub fn preset(name: &str) -> Option<Self> {
         match name {
             "paper" => Some(Self::paper()),
             "cpu-small" => Some(Self::cpu_small()),
+            "cpu-medium" => Some(Self::cpu_medium()),
             _ => None,
         }
     }

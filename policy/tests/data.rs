@@ -20,10 +20,16 @@ fn with_nothing_held_the_in_hand_crop_shows_the_gripper_alone() {
     let world = harness::scenarios::render_scene(0).unwrap();
     let mut renderer = Renderer::new(128, 128, 4).expect("a wgpu adapter (mesa-vulkan-drivers)");
     let images = renderer.render(&world, &rlbench_cameras(128, 128)).unwrap();
-    let grid = VoxelGrid::from_points(&PointCloud::fuse(&images), 96, SCENE_MIN, SCENE_MAX);
-    let config = KeyframeTransporterConfig::paper();
-    let tcp = world.tcp_pose();
-    let crop = crop_at(&config, &grid, &tcp);
+    let cloud = PointCloud::fuse(&images);
+    for name in KeyframeTransporterConfig::PRESETS {
+        let config = KeyframeTransporterConfig::preset(name).unwrap();
+        let grid = VoxelGrid::from_points(&cloud, config.scene_res, SCENE_MIN, SCENE_MAX);
+        crop_shows_the_gripper_alone(name, &config, &grid, &world.tcp_pose());
+    }
+}
+
+fn crop_shows_the_gripper_alone(name: &str, config: &KeyframeTransporterConfig, grid: &VoxelGrid, tcp: &DPose3) {
+    let crop = crop_at(config, grid, tcp);
     let q = config.crop_res;
     let n = q * q * q;
     let cell = config.cell(config.levels - 1);
@@ -45,9 +51,9 @@ fn with_nothing_held_the_in_hand_crop_shows_the_gripper_alone() {
             }
         }
     }
-    assert!(inside >= 10, "only {inside} gripper voxels in the crop");
+    assert!(inside >= 10, "{name}: only {inside} gripper voxels in the crop");
     // Beyond the gripper the crop reaches only the wrist behind it.
-    assert!(outside <= inside, "{outside} occupied voxels away from the gripper, {inside} on it");
+    assert!(outside <= inside, "{name}: {outside} occupied voxels away from the gripper, {inside} on it");
 }
 
 fn normalized_dot(a: &[f32], b: &[f32]) -> f64 {
