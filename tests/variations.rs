@@ -6,8 +6,8 @@
 //! 20 seeds of each, one with 60 variations 5 of each. Tasks with many variations vary a
 //! colour, a size or a count over the same randomised scenes, so a few seeds a variation check
 //! that each one is named and solvable, and the task's total checks the script's reliability.
-//! A variation may fail at most once in 20 episodes (at least once), and the task at most 5%
-//! of its episodes.
+//! A variation may fail once per 20 of its episodes, rounded up (so once with 5 to 20 seeds),
+//! and the task at most 5% of its episodes.
 
 use harness::env::{rollout, Env, EnvConfig, NoRolloutHooks};
 use harness::eval::ScriptedPolicy;

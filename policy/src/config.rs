@@ -92,16 +92,24 @@ impl KeyframeTransporterConfig {
         Self::new(3, 48, 17, 0, 16, vec![8, 16, 32]).with_head_hidden(64).with_learning_rate(1e-3)
     }
 
-    /// The names [`Self::preset`] knows.
-    pub const PRESETS: [&'static str; 3] = ["cpu-small", "cpu-medium", "paper"];
+    /// Each preset's name with its constructor, smallest first: `PRESETS` and `preset` both
+    /// read this one list.
+    const BUILDERS: [(&'static str, fn() -> Self); 3] =
+        [("cpu-small", Self::cpu_small), ("cpu-medium", Self::cpu_medium), ("paper", Self::paper)];
+
+    /// The names [`Self::preset`] knows, smallest first.
+    pub const PRESETS: [&'static str; 3] = {
+        let mut names = [""; 3];
+        let mut i = 0;
+        while i < names.len() {
+            names[i] = Self::BUILDERS[i].0;
+            i += 1;
+        }
+        names
+    };
 
     pub fn preset(name: &str) -> Option<Self> {
-        match name {
-            "paper" => Some(Self::paper()),
-            "cpu-small" => Some(Self::cpu_small()),
-            "cpu-medium" => Some(Self::cpu_medium()),
-            _ => None,
-        }
+        Self::BUILDERS.iter().find(|(n, _)| *n == name).map(|(_, build)| build())
     }
 
     /// The learning rate of the step with index `step` (0 for the first) of a run of `total`
