@@ -946,7 +946,7 @@ fn eval(
         for t in task_list {
             let dir = policy::manifest::resolve(&root, t.name()).map_err(anyhow::Error::msg)?;
             // Loaded once here so a bad checkpoint is reported before any episode runs.
-            let tr = policy::Transporter::load(&dir, None)?;
+            let tr = policy::InferenceModel::load(&dir, None)?;
             if let Some(trained) = tr.task.as_deref().filter(|&trained| trained != t.name()) {
                 bail!(
                     "{}: the checkpoint was trained for task {trained}, not {} (give a folder holding one checkpoint per task, DIR/TASK/)",
@@ -958,7 +958,7 @@ fn eval(
             let name = format!("transporter:{ckpt}");
             let label = name.clone();
             let factory: Factory = Box::new(move |_: &dyn harness::task::Task| {
-                let tr = policy::Transporter::load(&dir, None).map_err(|e| e.to_string())?;
+                let tr = policy::InferenceModel::load(&dir, None).map_err(|e| e.to_string())?;
                 Ok(Box::new(policy::TransporterPolicy::new(tr, label.clone())) as Box<dyn harness::policy::Policy>)
             });
             g.push((vec![t], factory, name, config));

@@ -1,19 +1,19 @@
 //! The trained model as a `harness::policy::Policy`: observation in, keyframe out.
 
 use crate::data::{crop_at, proprio, scene_grid, scene_input};
-use crate::train::Transporter;
+use crate::infer::InferenceModel;
 use harness::execute::{Keyframe, Motion};
 use harness::observation::Observation;
 use harness::voxel::SCENE_MIN;
 
 pub struct TransporterPolicy {
-    pub transporter: Transporter,
+    pub model: InferenceModel,
     pub name: String,
 }
 
 impl TransporterPolicy {
-    pub fn new(transporter: Transporter, name: impl Into<String>) -> Self {
-        Self { transporter, name: name.into() }
+    pub fn new(model: InferenceModel, name: impl Into<String>) -> Self {
+        Self { model, name: name.into() }
     }
 
     /// The next keyframe: the scene voxelized over PerAct's bounds, the in-hand crop at the
@@ -26,7 +26,7 @@ impl TransporterPolicy {
     /// [`Self::act`] for several observations (of different episodes) in one forward pass of
     /// the U-Nets; keyframe i is the one `act` gives for observation i alone.
     pub fn act_batch(&self, observations: &[Observation]) -> Vec<Keyframe> {
-        let cfg = &self.transporter.config;
+        let cfg = &self.model.config;
         let inputs: Vec<(Vec<f32>, Vec<f32>, [f32; 2])> = observations
             .iter()
             .map(|obs| {
@@ -37,11 +37,11 @@ impl TransporterPolicy {
             .collect();
         let borrowed: Vec<(&[f32], &[f32], [f32; 2])> = inputs.iter().map(|(s, c, p)| (&s[..], &c[..], *p)).collect();
         let origin = SCENE_MIN.map(|v| v as f64);
-        self.transporter
+        self.model
             .predict_batch(&borrowed)
             .into_iter()
             .map(|(choices, open, ignore)| Keyframe {
-                pose: self.transporter.choice_pose(choices.last().expect("at least one level"), origin),
+                pose: self.model.choice_pose(choices.last().expect("at least one level"), origin),
                 gripper_open: if open { 1.0 } else { 0.0 },
                 ignore_collisions: ignore,
                 motion: Motion::LinearOrPlanned,

@@ -1,4 +1,4 @@
-//! Stride-1 3D convolutions whose backward pass is fast on the Flex CPU backend.
+//! Stride-1 3D convolutions whose forward and backward passes are fast on the Flex CPU backend.
 //!
 //! burn 0.22's default conv3d backward computes the input gradient with `conv_transpose3d` and the
 //! weight gradient as a convolution whose kernel is the whole output gradient; on Flex both take
@@ -6,9 +6,10 @@
 //! weight gradient 25 ms, measured on this project's 2-core machine). For stride 1 the input
 //! gradient is a forward convolution of the output gradient with the flipped, transposed kernel,
 //! and the weight gradient is one matrix product of the output gradient with the input's im2col
-//! matrix. This module registers that backward pass with burn's autodiff for Flex. Tensors on
-//! other backends (wgpu, cuda) or without autodiff take burn's own conv3d, so results and
-//! gradients mean the same everywhere; only the time differs.
+//! matrix. This module registers that backward pass with burn's autodiff for Flex, and computes
+//! the forward convolutions (the layer's, and the input gradient's) in cache-sized tiles of its
+//! own ([`forward`]), for inference too. Tensors on other backends (wgpu, cuda) take burn's own
+//! conv3d, so results and gradients mean the same everywhere; only the time differs.
 
 use burn::tensor::module::conv3d;
 use burn::tensor::ops::ConvOptions;
@@ -26,16 +27,12 @@ use rayon::prelude::*;
 /// The autodiff backend that `Device::flex().autodiff()` runs (no gradient checkpointing).
 type FlexAutodiff = Autodiff<Flex, NoCheckpointing>;
 
-/// Elements of one im2col block: the weight gradient is accumulated over blocks of output
-/// cells so that the paper's 96^3 grids do not need their whole im2col matrix (3 GB) at once.
-const IM2COL_BLOCK: usize = 1 << 24;
-
 /// `conv3d` with stride 1, dilation 1, one group and `padding` cells of zeros on every side.
 pub fn conv3d_stride1(x: Tensor<5>, weight: Tensor<5>, bias: Option<Tensor<1>>, padding: usize) -> Tensor<5> {
     let [_, c, kd, kh, kw] = weight.dims();
     assert_eq!(x.dims()[1], c, "conv3d_stride1: the input has {} channels, the weight {c}", x.dims()[1]);
     assert!(padding < kd.min(kh).min(kw), "padding {padding} for a {kd}x{kh}x{kw} kernel");
-    let out = match flex_tracked(&x, &weight, padding) {
+    let out = match flex_tracked(&x, &weight, padding).or_else(|| flex_plain(&x, &weight, padding)) {
         Some(out) => out,
         None => return conv3d(x, weight, bias, options(padding)),
     };
@@ -60,14 +57,19 @@ fn flex_tracked(x: &Tensor<5>, weight: &Tensor<5>, padding: usize) -> Option<Ten
     let out = match Conv3dStride1.prepare::<NoCheckpointing>([x.node(), w.node()]).compute_bound().stateful() {
         OpsKind::Tracked(prep) => {
             let (xp, wp) = (x.primitive().clone(), w.primitive().clone());
-            let out = Flex::conv3d(xp.clone(), wp.clone(), None, options(padding));
+            let out = forward(&xp, &wp, padding);
             prep.finish((xp, wp, padding), out)
         }
-        OpsKind::UnTracked(prep) => {
-            prep.finish(Flex::conv3d(x.primitive().clone(), w.primitive().clone(), None, options(padding)))
-        }
+        OpsKind::UnTracked(prep) => prep.finish(forward(x.primitive(), w.primitive(), padding)),
     };
     Some(Tensor::from_primitive::<FlexAutodiff>(out))
+}
+
+/// The convolution (without bias) of plain Flex tensors (inference), or `None` for others.
+fn flex_plain(x: &Tensor<5>, weight: &Tensor<5>, padding: usize) -> Option<Tensor<5>> {
+    let x = x.clone().try_into_primitive::<Flex>().ok()?;
+    let w = weight.clone().try_into_primitive::<Flex>().ok()?;
+    Some(Tensor::from_primitive::<Flex>(forward(&x, &w, padding)))
 }
 
 #[derive(Debug)]
@@ -85,7 +87,7 @@ impl Backward<Flex, 2> for Conv3dStride1 {
             grads.register::<Flex>(node.id, weight_grad(&x, &grad, &w.shape().dims::<5>(), padding));
         }
         if let Some(node) = node_x {
-            grads.register::<Flex>(node.id, input_grad(grad, &w, padding));
+            grads.register::<Flex>(node.id, input_grad(grad, &w, padding, x.shape().dims::<5>()));
         }
     }
 }
@@ -103,8 +105,17 @@ fn contiguous(t: &FlexTensor) -> std::borrow::Cow<'_, [f32]> {
 
 /// d loss / d x: the output gradient convolved (stride 1) with the kernel flipped on every axis
 /// and its input and output channels swapped, padded by k - 1 - padding.
-fn input_grad(grad: FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
+fn input_grad(grad: FlexTensor, w: &FlexTensor, padding: usize, x_dims: [usize; 5]) -> FlexTensor {
     let [o, c, kd, kh, kw] = w.shape().dims::<5>();
+    let [_, _, od, oh, ow] = grad.shape().dims::<5>();
+    let [_, _, d, h, wd] = x_dims;
+    // A valid convolution with a large kernel (the finer levels' window correlations: 6^3
+    // scores from a 22^3 region) has far fewer output cells than input cells; there the flipped
+    // kernel would slide over a gradient that is mostly padding, and scattering each output
+    // cell's contribution (col2im) does the same arithmetic as the forward pass instead.
+    if d * h * wd > 2 * od * oh * ow {
+        return input_grad_scattered(&grad, w, padding, x_dims);
+    }
     let k = kd * kh * kw;
     let src = contiguous(w);
     let mut flipped = vec![0f32; o * c * k];
@@ -119,114 +130,342 @@ fn input_grad(grad: FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
         }
     }
     let wt = FlexTensor::from_data(TensorData::new(flipped, [c, o, kd, kh, kw]));
-    let pads = [kd - 1 - padding, kh - 1 - padding, kw - 1 - padding];
-    Flex::conv3d(grad, wt, None, ConvOptions::new([1, 1, 1], pads, [1, 1, 1], 1))
+    if kd == kh && kh == kw {
+        forward(&grad, &wt, kd - 1 - padding)
+    } else {
+        let pads = [kd - 1 - padding, kh - 1 - padding, kw - 1 - padding];
+        Flex::conv3d(grad, wt, None, ConvOptions::new([1, 1, 1], pads, [1, 1, 1], 1))
+    }
 }
 
-/// d loss / d w [O, C, kd, kh, kw]: over every batch item and block of output cells, the
-/// im2col matrix [C * kd * kh * kw, cells] times the transposed output gradient [cells, O],
-/// accumulated into the transposed weight gradient.
+/// d loss / d x by scattering: per batch item and input channel c, the columns
+/// [kd * kh * kw, cells] = w[:, c]^T [taps, O] x grad [O, cells], each column added back onto
+/// the input cells its output cell read (col2im). Channels run in parallel: each owns its part
+/// of the result.
+fn input_grad_scattered(grad: &FlexTensor, w: &FlexTensor, padding: usize, x_dims: [usize; 5]) -> FlexTensor {
+    let [b, c, d, h, wd] = x_dims;
+    let [o, _, kd, kh, kw] = w.shape().dims::<5>();
+    let [_, _, od, oh, ow] = grad.shape().dims::<5>();
+    let taps = kd * kh * kw;
+    let cells = od * oh * ow;
+    let volume = d * h * wd;
+    let gs = contiguous(grad);
+    let ws = contiguous(w);
+    let mut dx = vec![0f32; b * c * volume];
+    dx.par_chunks_mut(volume).enumerate().for_each(|(bc, out)| {
+        let (bi, ci) = (bc / c, bc % c);
+        let g = &gs[bi * o * cells..(bi + 1) * o * cells];
+        TILE.with_borrow_mut(|cols| {
+            cols.resize(taps * cells, 0.0);
+            // cols [taps, cells] = W_c^T [taps, O] x g [O, cells], where W_c^T (t, j) is
+            // w[j, ci, t] at j * c * taps + ci * taps + t.
+            // SAFETY: cols holds taps x cells floats (row stride cells); lhs reads
+            // ws[ci * taps + t + j * c * taps] for t < taps, j < O, inside w; rhs is g, O x
+            // cells with row stride cells.
+            unsafe {
+                gemm::gemm(
+                    taps,
+                    cells,
+                    o,
+                    cols.as_mut_ptr(),
+                    1,
+                    cells as isize,
+                    false,
+                    ws.as_ptr().add(ci * taps),
+                    (c * taps) as isize,
+                    1,
+                    g.as_ptr(),
+                    1,
+                    cells as isize,
+                    1.0,
+                    1.0,
+                    false,
+                    false,
+                    false,
+                    gemm::Parallelism::None,
+                );
+            }
+            for (t, row) in cols[..taps * cells].chunks(cells).enumerate() {
+                let (a, bb, e) = (t / (kh * kw), (t / kw) % kh, t % kw);
+                // Output columns xx whose input column xx + e - p lies in 0..wd.
+                let lo = padding.saturating_sub(e).min(ow);
+                let hi = (wd + padding).saturating_sub(e).min(ow).max(lo);
+                for z in 0..od {
+                    let sz = (z + a) as isize - padding as isize;
+                    if sz < 0 || sz >= d as isize {
+                        continue;
+                    }
+                    for y in 0..oh {
+                        let sy = (y + bb) as isize - padding as isize;
+                        if sy < 0 || sy >= h as isize {
+                            continue;
+                        }
+                        let line = &row[(z * oh + y) * ow..(z * oh + y + 1) * ow];
+                        let start = (sz as usize * h + sy as usize) * wd + lo + e - padding;
+                        for (acc, v) in out[start..start + (hi - lo)].iter_mut().zip(&line[lo..hi]) {
+                            *acc += v;
+                        }
+                    }
+                }
+            }
+        });
+    });
+    FlexTensor::from_data(TensorData::new(dx, [b, c, d, h, wd]))
+}
+
+/// Output cells per tile of the forward convolution: the tile's im2col block (kernel taps x
+/// cells) and its output stay in a core's cache, where one block for a whole grid would not.
+const TILE_CELLS: usize = 512;
+/// Most floats in one tile's im2col block, for wide layers (27 x 256 channels at the paper's
+/// scale), so a tile never needs more than 4 MB.
+const TILE_FLOATS: usize = 1 << 20;
+
+/// The stride-1 convolution of x [B, C, D, H, W] with w [O, C, kd, kh, kw] and `padding` zeros
+/// on every side, computed in tiles of whole output lines: each tile writes its im2col block
+/// into a buffer its thread reuses, and one matrix product puts its outputs straight into the
+/// result, channel-major. Flex's own conv3d converts the whole input to channels-last on one
+/// thread, allocates every tile's block and product, and scatters each product into place;
+/// at this project's sizes those copies took as long as the arithmetic.
+fn forward(x: &FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
+    let [b, c, d, h, wd] = x.shape().dims::<5>();
+    let [o, wc, kd, kh, kw] = w.shape().dims::<5>();
+    assert_eq!(wc, c, "conv3d: the input has {c} channels, the weight {wc}");
+    let [d2, h2, w2] = [d, h, wd].map(|n| n + 2 * padding);
+    assert!(d2 >= kd && h2 >= kh && w2 >= kw, "conv3d: a {kd}x{kh}x{kw} kernel over {d2}x{h2}x{w2} padded cells");
+    let [od, oh, ow] = [d2 + 1 - kd, h2 + 1 - kh, w2 + 1 - kw];
+    let cells = od * oh * ow;
+    let rows = c * kd * kh * kw;
+    let mut out = vec![0f32; b * o * cells];
+    if cells == 0 || o == 0 || c == 0 {
+        return FlexTensor::from_data(TensorData::new(out, [b, o, od, oh, ow]));
+    }
+    let xs = contiguous(x);
+    let ws = contiguous(w);
+    let cells_per_tile = TILE_CELLS.min(TILE_FLOATS / rows).max(ow);
+    let lines_per_tile = (cells_per_tile / ow).max(1);
+    let lines = od * oh;
+    let tiles_per_item = lines.div_ceil(lines_per_tile);
+    let dst = SendPtr(out.as_mut_ptr());
+    (0..b * tiles_per_item).into_par_iter().for_each(|tile| {
+        let (bi, t) = (tile / tiles_per_item, tile % tiles_per_item);
+        let l0 = t * lines_per_tile;
+        let l1 = (l0 + lines_per_tile).min(lines);
+        let n = (l1 - l0) * ow;
+        let xb = &xs[bi * c * d * h * wd..(bi + 1) * c * d * h * wd];
+        TILE.with_borrow_mut(|cols| {
+            // Every element is written by im2col_lines.
+            cols.resize(rows * n, 0.0);
+            im2col_lines(&mut cols[..rows * n], xb, [d, h, wd], [kd, kh, kw], [l0, l1, oh, ow], padding);
+            // out[bi, :, l0 * ow .. l1 * ow] = w [O, rows] x cols [rows, n].
+            // SAFETY: the destination block, o rows of n floats at a stride of `cells` from
+            // bi * o * cells + l0 * ow, lies inside `out` and is this tile's alone (tiles cover
+            // disjoint line ranges of one batch item); lhs is the O x rows weight (row stride
+            // rows) and rhs the rows x n block just written (row stride n).
+            unsafe {
+                gemm::gemm(
+                    o,
+                    n,
+                    rows,
+                    dst.get().add(bi * o * cells + l0 * ow),
+                    1,
+                    cells as isize,
+                    false,
+                    ws.as_ptr(),
+                    1,
+                    rows as isize,
+                    cols.as_ptr(),
+                    1,
+                    n as isize,
+                    1.0,
+                    1.0,
+                    false,
+                    false,
+                    false,
+                    gemm::Parallelism::None,
+                );
+            }
+        });
+    });
+    FlexTensor::from_data(TensorData::new(out, [b, o, od, oh, ow]))
+}
+
+/// A pointer shared by the tiles of [`forward`], which write disjoint parts of one buffer.
+#[derive(Clone, Copy)]
+struct SendPtr(*mut f32);
+// SAFETY: only used for writes to disjoint regions, each by one task, while the buffer lives.
+unsafe impl Send for SendPtr {}
+unsafe impl Sync for SendPtr {}
+
+impl SendPtr {
+    fn get(self) -> *mut f32 {
+        self.0
+    }
+}
+
+/// The im2col rows of output lines l0..l1 (line l is output depth l / oh, row l % oh) of one
+/// batch item: row (ci, a, bb, e), column (l - l0, xx) holds x[ci, z + a - p, y + bb - p,
+/// xx + e - p], zero outside the grid.
+///
+/// With "same" padding (kw = 2p + 1) an output line is as long as an input line, so the
+/// lines of one depth that read inside the grid are one contiguous run of the input, shifted
+/// by e - p: one copy per run, then the (at most p) cells at each line's ends that fell off
+/// the line are zeroed. Other paddings copy line by line.
+fn im2col_lines(
+    cols: &mut [f32],
+    x: &[f32],
+    [d, h, w]: [usize; 3],
+    [kd, kh, kw]: [usize; 3],
+    [l0, l1, oh, ow]: [usize; 4],
+    p: usize,
+) {
+    let n = (l1 - l0) * ow;
+    let same = kw == 2 * p + 1;
+    // The tile's lines grouped by output depth: (first line, end line, depth).
+    let mut depths = Vec::with_capacity(4);
+    let mut l = l0;
+    while l < l1 {
+        let z = l / oh;
+        let end = ((z + 1) * oh).min(l1);
+        depths.push((l, end, z));
+        l = end;
+    }
+    let mut rows = cols.chunks_mut(n);
+    for ci in 0..x.len() / (d * h * w) {
+        for a in 0..kd {
+            for bb in 0..kh {
+                for e in 0..kw {
+                    let row = rows.next().expect("one row per channel and tap");
+                    // Output columns xx whose input column xx + e - p lies in 0..w.
+                    let lo = p.saturating_sub(e).min(ow);
+                    let hi = (w + p).saturating_sub(e).min(ow).max(lo);
+                    for &(l, end, z) in &depths {
+                        let block = &mut row[(l - l0) * ow..(end - l0) * ow];
+                        let sz = (z + a) as isize - p as isize;
+                        if sz < 0 || sz >= d as isize {
+                            block.fill(0.0);
+                            continue;
+                        }
+                        // Lines y whose input row y + bb - p lies in 0..h.
+                        let (y0, y1) = (l - z * oh, end - z * oh);
+                        let v0 = p.saturating_sub(bb).clamp(y0, y1);
+                        let v1 = (h + p).saturating_sub(bb).clamp(v0, y1);
+                        block[..(v0 - y0) * ow].fill(0.0);
+                        block[(v1 - y0) * ow..].fill(0.0);
+                        let valid = &mut block[(v0 - y0) * ow..(v1 - y0) * ow];
+                        if valid.is_empty() {
+                            continue;
+                        }
+                        let plane = (ci * d + sz as usize) * h;
+                        if same {
+                            // valid[i] = x[first + i + e - p] for the whole run; the copy is
+                            // clipped to the data, and what it clipped is a line end, zeroed
+                            // below.
+                            let first = ((plane + v0 + bb - p) * w) as isize + e as isize - p as isize;
+                            let from = first.max(0) as usize;
+                            let skip = (from as isize - first) as usize;
+                            let len = (valid.len() - skip).min(x.len() - from);
+                            valid[skip..skip + len].copy_from_slice(&x[from..from + len]);
+                            if lo > 0 || hi < ow {
+                                for line in valid.chunks_mut(ow) {
+                                    line[..lo].fill(0.0);
+                                    line[hi..].fill(0.0);
+                                }
+                            }
+                        } else {
+                            for (i, line) in valid.chunks_mut(ow).enumerate() {
+                                let src = (plane + v0 + i + bb - p) * w;
+                                line[..lo].fill(0.0);
+                                line[hi..].fill(0.0);
+                                let start = src + lo + e - p;
+                                line[lo..hi].copy_from_slice(&x[start..start + (hi - lo)]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// d loss / d w [O, C, kd, kh, kw]: over every batch item and tile of output lines (as in
+/// [`forward`]), the tile's im2col block [C * kd * kh * kw, cells] times the transposed output
+/// gradient [cells, O], accumulated into the transposed weight gradient. Each rayon task sums
+/// its tiles into a partial gradient of its own; the partials are added at the end.
 fn weight_grad(x: &FlexTensor, grad: &FlexTensor, w_dims: &[usize; 5], padding: usize) -> FlexTensor {
     let [b, c, d, h, wd] = x.shape().dims::<5>();
     let [_, o, od, oh, ow] = grad.shape().dims::<5>();
     let [_, _, kd, kh, kw] = *w_dims;
     let rows = c * kd * kh * kw;
+    let cells = od * oh * ow;
+    if cells == 0 || rows == 0 || o == 0 {
+        return FlexTensor::from_data(TensorData::new(vec![0f32; o * rows], *w_dims));
+    }
     let xs = contiguous(x);
     let gs = contiguous(grad);
-    let cells = od * oh * ow;
-    // Whole output slices (fixed depth) per block, at least one.
-    let slices_per_block = (IM2COL_BLOCK / (rows * oh * ow).max(1)).clamp(1, od.max(1));
-    let mut dw = vec![0f32; o * rows];
-    let mut first = true;
-    COLS.with_borrow_mut(|cols| {
-        for bi in 0..b {
-            let xb = &xs[bi * c * d * h * wd..(bi + 1) * c * d * h * wd];
-            let gb = &gs[bi * o * cells..(bi + 1) * o * cells];
-            for z0 in (0..od).step_by(slices_per_block) {
-                let z1 = (z0 + slices_per_block).min(od);
-                let n = (z1 - z0) * oh * ow;
-                // Every element is written below, so the buffer is reused as it is.
-                cols.resize(rows * n, 0.0);
-                im2col_rows(&mut cols[..rows * n], xb, [d, h, wd], [kd, kh, kw], [z0, z1, oh, ow], padding);
-                // dw^T [rows, O] (+)= cols [rows, n] x g^T [n, O], where g^T's column j is the
-                // output gradient of channel j over this block's cells.
-                // SAFETY: dst covers o * rows elements (rows x O with row stride 1 and column
-                // stride rows); lhs is the rows x n block just written (row stride n); rhs reads
-                // gb[j * cells + z0 * oh * ow + t] for j < O, t < n, inside gb since
-                // z0 * oh * ow + n <= cells.
-                unsafe {
-                    gemm::gemm(
-                        rows,
-                        o,
-                        n,
-                        dw.as_mut_ptr(),
-                        rows as isize,
-                        1,
-                        !first,
-                        cols.as_ptr(),
-                        1,
-                        n as isize,
-                        gb.as_ptr().add(z0 * oh * ow),
-                        cells as isize,
-                        1,
-                        1.0,
-                        1.0,
-                        false,
-                        false,
-                        false,
-                        gemm::Parallelism::Rayon(0),
-                    );
-                }
-                first = false;
-            }
-        }
-    });
-    FlexTensor::from_data(TensorData::new(dw, *w_dims))
+    let cells_per_tile = TILE_CELLS.min(TILE_FLOATS / rows).max(ow);
+    let lines_per_tile = (cells_per_tile / ow).max(1);
+    let lines = od * oh;
+    let tiles_per_item = lines.div_ceil(lines_per_tile);
+    // dw^T [rows, O], column j holding output channel j's gradient.
+    let dw_t = (0..b * tiles_per_item)
+        .into_par_iter()
+        .fold(
+            || vec![0f32; rows * o],
+            |mut acc, tile| {
+                let (bi, t) = (tile / tiles_per_item, tile % tiles_per_item);
+                let l0 = t * lines_per_tile;
+                let l1 = (l0 + lines_per_tile).min(lines);
+                let n = (l1 - l0) * ow;
+                let xb = &xs[bi * c * d * h * wd..(bi + 1) * c * d * h * wd];
+                let gb = &gs[bi * o * cells..(bi + 1) * o * cells];
+                TILE.with_borrow_mut(|cols| {
+                    cols.resize(rows * n, 0.0);
+                    im2col_lines(&mut cols[..rows * n], xb, [d, h, wd], [kd, kh, kw], [l0, l1, oh, ow], padding);
+                    // acc [rows, O] += cols [rows, n] x g^T [n, O], where g^T's column j is the
+                    // output gradient of channel j over this tile's cells.
+                    // SAFETY: acc is rows x O (row stride 1, column stride rows); lhs is the
+                    // rows x n block just written (row stride n); rhs reads gb[j * cells +
+                    // l0 * ow + t] for j < O, t < n, inside gb since l0 * ow + n <= cells.
+                    unsafe {
+                        gemm::gemm(
+                            rows,
+                            o,
+                            n,
+                            acc.as_mut_ptr(),
+                            rows as isize,
+                            1,
+                            true,
+                            cols.as_ptr(),
+                            1,
+                            n as isize,
+                            gb.as_ptr().add(l0 * ow),
+                            cells as isize,
+                            1,
+                            1.0,
+                            1.0,
+                            false,
+                            false,
+                            false,
+                            gemm::Parallelism::None,
+                        );
+                    }
+                });
+                acc
+            },
+        )
+        .reduce_with(|mut a, b| {
+            a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+            a
+        })
+        .expect("at least one tile");
+    // Stored [rows, O] with the row index fastest: element (r, j) at j * rows + r, which is
+    // w's own layout [O, C, kd, kh, kw].
+    FlexTensor::from_data(TensorData::new(dw_t, *w_dims))
 }
 
 thread_local! {
-    /// The im2col block of the last weight gradient on this thread, reused (up to
-    /// `IM2COL_BLOCK` floats) instead of faulting in fresh pages every backward pass.
-    static COLS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
-}
-
-/// Writes the im2col rows of one batch item for output depths `z0..z1`: row (ci, a, bb, e),
-/// column (z - z0, y, xx) holds x[ci, z + a - p, y + bb - p, xx + e - p], zero outside the grid.
-/// Each output line is one contiguous copy of an input line, shifted, with zeros at its ends.
-fn im2col_rows(
-    cols: &mut [f32],
-    x: &[f32],
-    [d, h, w]: [usize; 3],
-    [kd, kh, kw]: [usize; 3],
-    [z0, z1, oh, ow]: [usize; 4],
-    p: usize,
-) {
-    let n = (z1 - z0) * oh * ow;
-    cols.par_chunks_mut(n).enumerate().for_each(|(r, row)| {
-        let e = r % kw;
-        let bb = (r / kw) % kh;
-        let a = (r / (kw * kh)) % kd;
-        let ci = r / (kw * kh * kd);
-        // Output columns xx whose input column xx + e - p lies in 0..w.
-        let lo = p.saturating_sub(e).min(ow);
-        let hi = (w + p).saturating_sub(e).min(ow).max(lo);
-        for z in z0..z1 {
-            let sz = (z + a) as isize - p as isize;
-            for y in 0..oh {
-                let sy = (y + bb) as isize - p as isize;
-                let line = &mut row[((z - z0) * oh + y) * ow..((z - z0) * oh + y + 1) * ow];
-                if sz < 0 || sz >= d as isize || sy < 0 || sy >= h as isize {
-                    line.fill(0.0);
-                    continue;
-                }
-                let src = ((ci * d + sz as usize) * h + sy as usize) * w;
-                line[..lo].fill(0.0);
-                line[hi..].fill(0.0);
-                let start = src + lo + e - p;
-                line[lo..hi].copy_from_slice(&x[start..start + (hi - lo)]);
-            }
-        }
-    });
+    /// The im2col block of the last tile (forward or weight gradient) on this thread, reused.
+    static TILE: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 #[cfg(test)]
@@ -236,7 +475,7 @@ mod tests {
 
     /// Loss, input, weight and bias gradients of sum(conv * r) for a fixed random r, computed
     /// with this module or with burn's conv3d.
-    fn grads(fast: bool, dims: [usize; 5], o: usize, k: usize, padding: usize, seed: u64) -> [Vec<f32>; 4] {
+    fn grads(fast: bool, dims: [usize; 5], o: usize, k: usize, padding: usize, seed: u64) -> [Vec<f32>; 5] {
         use rand::{Rng, SeedableRng};
         let device = Device::flex().autodiff();
         // Values from the test's own stream: burn's generator is shared by parallel tests.
@@ -258,12 +497,14 @@ mod tests {
             conv3d(x.clone(), wt.clone(), Some(bias.clone()), options(padding))
         };
         let shape = out.dims();
+        let out_values = out.clone();
         let r: Tensor<5> = Tensor::from_data(TensorData::new(values(shape.iter().product(), 1.0), shape), &device);
         let loss = (out * r).sum();
         let value: Vec<f32> = loss.clone().into_data().try_to_vec().unwrap();
         let g = loss.backward();
         let flat = |t: Option<Tensor<5>>| t.expect("a gradient").into_data().try_to_vec::<f32>().unwrap();
         [
+            flat(Some(out_values)),
             value,
             flat(x.grad(&g)),
             flat(wt.grad(&g)),
@@ -291,24 +532,34 @@ mod tests {
             ([1, 3, 7, 7, 7], 2, 5, 0),
             ([1, 1, 3, 3, 3], 2, 3, 0),
             ([1, 2, 3, 3, 3], 1, 3, 2),
+            // Tiles of whole output lines: a grid of more lines than one tile holds (so tiles
+            // end mid-slice, and in the second batch item), and the pointwise 1^3 heads.
+            ([2, 3, 9, 40, 30], 2, 3, 1),
+            ([2, 4, 5, 6, 7], 3, 1, 0),
+            // The input gradient by scattering (far fewer output cells than input cells), with
+            // padding on a non-cubic grid and a batch of 2.
+            ([2, 3, 10, 9, 8], 2, 5, 1),
         ];
         for (i, (dims, o, k, padding)) in cases.into_iter().enumerate() {
             let fast = grads(true, dims, o, k, padding, 10 + i as u64);
             let burn = grads(false, dims, o, k, padding, 10 + i as u64);
-            for (what, (a, b)) in ["loss", "x", "weight", "bias"].iter().zip(fast.iter().zip(&burn)) {
+            for (what, (a, b)) in ["output", "loss", "x", "weight", "bias"].iter().zip(fast.iter().zip(&burn)) {
                 assert_close(a, b, &format!("case {i} {dims:?} k {k} p {padding}: {what}"));
             }
         }
     }
 
     #[test]
-    fn without_autodiff_it_is_burns_conv3d() {
+    fn without_autodiff_it_gives_burns_conv3d() {
         let device = Device::flex();
-        let x: Tensor<5> = Tensor::random([1, 2, 5, 5, 5], Distribution::Normal(0.0, 1.0), &device);
+        let x: Tensor<5> = Tensor::random([2, 2, 5, 6, 5], Distribution::Normal(0.0, 1.0), &device);
         let w: Tensor<5> = Tensor::random([3, 2, 3, 3, 3], Distribution::Normal(0.0, 1.0), &device);
-        assert!(flex_tracked(&x, &w, 1).is_none(), "plain Flex tensors take burn's conv3d");
-        let a: Vec<f32> = conv3d_stride1(x.clone(), w.clone(), None, 1).into_data().try_to_vec().unwrap();
-        let b: Vec<f32> = conv3d(x, w, None, options(1)).into_data().try_to_vec().unwrap();
-        assert_eq!(a, b);
+        assert!(flex_tracked(&x, &w, 1).is_none(), "plain Flex tensors are not tracked");
+        assert!(flex_plain(&x, &w, 1).is_some(), "plain Flex tensors take the tiled forward pass");
+        for padding in [0, 1, 2] {
+            let a: Vec<f32> = conv3d_stride1(x.clone(), w.clone(), None, padding).into_data().try_to_vec().unwrap();
+            let b: Vec<f32> = conv3d(x.clone(), w.clone(), None, options(padding)).into_data().try_to_vec().unwrap();
+            assert_close(&a, &b, &format!("padding {padding}"));
+        }
     }
 }

@@ -10,14 +10,17 @@ pub mod curves;
 pub mod data;
 pub mod fast_conv;
 pub mod fit;
+pub mod infer;
 pub mod manifest;
 pub mod model;
 pub mod nets;
 pub mod sampling;
 pub mod so3_grid;
+pub mod strided;
 pub mod train;
 
 pub use act::TransporterPolicy;
 pub use config::KeyframeTransporterConfig;
+pub use infer::InferenceModel;
 pub use model::{Choice, Geometry, KeyframeTransporter, Label};
 pub use train::{synthetic_sample, HeldOut, StepStats, TrainSample, Transporter};

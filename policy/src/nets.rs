@@ -1,6 +1,7 @@
 //! The 3D U-Net used for both the key (scene) and the query (in-hand) network.
 
 use crate::fast_conv::conv3d_stride1;
+use crate::strided;
 use burn::module::Module;
 use burn::nn::conv::{Conv3d, Conv3dConfig, ConvTranspose3d, ConvTranspose3dConfig};
 use burn::nn::{InstanceNorm, InstanceNormConfig, PaddingConfig3d};
@@ -38,6 +39,11 @@ impl ConvBlock {
 /// `conv` (3^3, stride 1, padding 1) through [`conv3d_stride1`], whose backward pass is the fast one.
 fn same(conv: &Conv3d, x: Tensor<5>) -> Tensor<5> {
     conv3d_stride1(x, conv.weight.val(), conv.bias.as_ref().map(|b| b.val()), 1)
+}
+
+/// A 1^3 `conv` (a per-cell linear map) through [`conv3d_stride1`].
+fn pointwise(conv: &Conv3d, x: Tensor<5>) -> Tensor<5> {
+    conv3d_stride1(x, conv.weight.val(), conv.bias.as_ref().map(|b| b.val()), 0)
 }
 
 /// The stride-2 convolution from one stage to the next coarser one: 4^3 kernels when
@@ -145,12 +151,12 @@ impl UNet3d {
         let mut x = self.enc[0].forward(x);
         for s in 1..stages {
             skips.push(x.clone());
-            x = self.enc[s].forward(self.down[s - 1].forward(x));
+            x = self.enc[s].forward(strided::down(&self.down[s - 1], x));
         }
         let mut outs: Vec<Option<Tensor<5>>> = vec![None; stages];
         outs[stages - 1] = Some(x.clone());
         for s in (0..stages - 1).rev() {
-            let upsampled = self.up[s].forward(x);
+            let upsampled = strided::up(&self.up[s], x);
             x = self.dec[s].forward(Tensor::cat(vec![upsampled, skips[s].clone()], 1));
             outs[s] = Some(x.clone());
         }
@@ -158,9 +164,9 @@ impl UNet3d {
             .taps
             .iter()
             .zip(&self.heads)
-            .map(|(&s, h)| h.forward(outs[s].clone().expect("every stage ran")))
+            .map(|(&s, h)| pointwise(h, outs[s].clone().expect("every stage ran")))
             .collect();
-        let mask = self.mask.as_ref().map(|m| m.forward(outs[0].clone().expect("finest stage ran")));
+        let mask = self.mask.as_ref().map(|m| pointwise(m, outs[0].clone().expect("finest stage ran")));
         (feats, mask)
     }
 }

@@ -143,31 +143,11 @@ impl Transporter {
         Ok(Self { optimizer: AdamConfig::new().init(), config, geometry, model, step: 0, seed, task: None, device })
     }
 
-    /// The batch's scene grids [B, C, S, S, S] and crops [B, C, Q, Q, Q] on `device`.
-    fn batch_inputs<'a>(
-        &self,
-        samples: impl Iterator<Item = (&'a [f32], &'a [f32])>,
-        device: &Device,
-    ) -> (Tensor<5>, Tensor<5>) {
-        let (c, s, q) = (self.config.in_channels, self.config.scene_res, self.config.crop_res);
-        let (mut scenes, mut crops, mut b) = (Vec::new(), Vec::new(), 0);
-        for (scene, crop) in samples {
-            assert_eq!(scene.len(), c * s * s * s, "scene grid of {c} x {s}^3 values");
-            assert_eq!(crop.len(), c * q * q * q, "in-hand crop of {c} x {q}^3 values");
-            scenes.extend_from_slice(scene);
-            crops.extend_from_slice(crop);
-            b += 1;
-        }
-        (
-            Tensor::from_data(TensorData::new(scenes, [b, c, s, s, s]), device),
-            Tensor::from_data(TensorData::new(crops, [b, c, q, q, q]), device),
-        )
-    }
-
     /// Each sample's loss (teacher-forced), each level's teacher-forced choice, and whether the
     /// open and collide heads chose their labels; the U-Nets run once for the whole batch.
     fn batch_losses(&self, batch: &[TrainSample]) -> Vec<(Tensor<1>, Vec<Choice>, bool, bool)> {
-        let (scenes, crops) = self.batch_inputs(batch.iter().map(|s| (&s.scene[..], &s.crop[..])), &self.device);
+        let (scenes, crops) =
+            batch_inputs(&self.config, batch.iter().map(|s| (&s.scene[..], &s.crop[..])), &self.device);
         let proprio: Vec<[f32; 2]> = batch.iter().map(|s| s.proprio).collect();
         let labels: Vec<Label> = batch.iter().map(|s| s.label.clone()).collect();
         let outputs = self.model.forward_batch(&self.geometry, scenes, crops, &proprio, Some(&labels));
@@ -334,37 +314,12 @@ impl Transporter {
     /// each sample's coarse-to-fine search from its own argmax. Each result is the one
     /// [`Self::predict`] gives for that observation alone.
     pub fn predict_batch(&self, inputs: &[(&[f32], &[f32], [f32; 2])]) -> Vec<Prediction> {
-        if inputs.is_empty() {
-            return Vec::new();
-        }
-        let model = self.model.valid();
-        let plain = self.device.clone().without_autodiff();
-        let (scenes, crops) = self.batch_inputs(inputs.iter().map(|(s, c, _)| (*s, *c)), &plain);
-        let proprio: Vec<[f32; 2]> = inputs.iter().map(|i| i.2).collect();
-        model
-            .forward_batch(&self.geometry, scenes, crops, &proprio, None)
-            .into_iter()
-            .map(|out| {
-                // Each level's argmax was taken with the previous level's argmax as parent.
-                let choices = out.levels.iter().map(|l| l.argmax()).collect::<Vec<_>>();
-                let open = out.open.argmax(0).into_scalar::<i64>() == 1;
-                let collide = out.collide.argmax(0).into_scalar::<i64>() == 1;
-                (choices, open, collide)
-            })
-            .collect()
+        predict_batch_with(&self.geometry, &self.model.valid(), &self.device.clone().without_autodiff(), inputs)
     }
 
     /// The world pose of a finest-level choice: the cell centre and the grid rotation.
     pub fn choice_pose(&self, choice: &Choice, workspace_min: [f64; 3]) -> DPose3 {
-        let l = self.config.levels - 1;
-        let cell = self.config.cell(l);
-        let p = DVec3::new(
-            workspace_min[0] + (choice.cell[0] as f64 + 0.5) * cell,
-            workspace_min[1] + (choice.cell[1] as f64 + 0.5) * cell,
-            workspace_min[2] + (choice.cell[2] as f64 + 0.5) * cell,
-        );
-        let q = self.geometry.grids[l].rotations[choice.rotation];
-        DPose3::from_parts(p, DQuat::from_xyzw(q[0], q[1], q[2], q[3]))
+        choice_pose(&self.geometry, choice, workspace_min)
     }
 
     /// The label of a world pose: its cell at every level; the nearest grid rotation at level
@@ -446,57 +401,144 @@ impl Transporter {
     /// `expected`, a checkpoint of another config is refused with an error naming the first
     /// parameter whose shapes differ.
     pub fn load(dir: &Path, expected: Option<&KeyframeTransporterConfig>) -> Result<Self, CheckpointError> {
-        let bad = |what: String| CheckpointError(format!("{}: {what}", dir.display()));
-        if !dir.join("config.json").is_file() {
-            return Err(bad("no config.json: not a checkpoint folder".into()));
-        }
-        verify_checksums(dir).map_err(bad)?;
-        // A checkpoint written before the rotation grid could be aligned was trained on the
-        // unaligned grid; the default would silently give its rotation indices other meanings.
-        let raw: serde_json::Value = std::fs::read_to_string(dir.join("config.json"))
-            .ok()
-            .and_then(|s| serde_json::from_str(&s).ok())
-            .unwrap_or_default();
-        if raw.is_object() && raw.get("align_top_down").is_none() {
-            return Err(bad("config.json has no \"align_top_down\": the checkpoint predates the aligned rotation grid (and the label fixes of the same release); train it again".into()));
-        }
-        // Likewise for the inputs: before "proprio" the networks had no gripper state or time,
-        // read the offset channels unturned, and the key grid's coarse cells sat half a fine
-        // cell off.
-        if raw.is_object() && raw.get("proprio").is_none() {
-            return Err(bad("config.json has no \"proprio\": the checkpoint predates the current inputs (gripper state and time, offsets in the gripper frame, cell-centred key grid); train it again".into()));
-        }
-        let config = KeyframeTransporterConfig::from_json_file(&dir.join("config.json")).map_err(|e| bad(e))?;
-        let mut t = Transporter::new(config.clone(), 0).map_err(|e| bad(format!("config.json: {e}")))?;
-        if let Some(want) = expected {
-            let wanted = param_shapes(&seeded_model(want, &t.device, 0));
-            let found = param_shapes(&t.model);
-            if let Some(((pa, sa), (_, sb))) = wanted.iter().zip(&found).find(|(a, b)| a != b) {
-                return Err(bad(format!("the checkpoint is for another model: parameter {pa} has shape {sb:?} in the checkpoint but {sa:?} in the requested config")));
-            }
-            if wanted.len() != found.len() {
-                return Err(bad(format!("the checkpoint is for another model: {} parameter tensors in the checkpoint, {} in the requested config", found.len(), wanted.len())));
-            }
-        }
-        t.model = t.model.try_load_file(dir.join("model.bpk")).map_err(|e| bad(format!("model.bpk: {e}")))?;
-        t.optimizer =
-            AdamConfig::new().init().load(dir.join("optimizer.bpk")).map_err(|e| bad(format!("optimizer.bpk: {e}")))?;
-        let state: serde_json::Value = std::fs::read_to_string(dir.join("state.json"))
-            .ok()
-            .and_then(|s| serde_json::from_str(&s).ok())
-            .ok_or_else(|| bad("state.json is missing or malformed".into()))?;
-        let number = |key: &str| {
-            state[key].as_u64().ok_or_else(|| bad(format!("state.json: \"{key}\" is missing or not a whole number")))
-        };
-        t.step = number("step")? as usize;
-        t.seed = number("seed")?;
-        t.task = state["task"].as_str().map(str::to_string);
-        Ok(t)
+        let device = compute_device().autodiff();
+        let (config, model, state) = read_checkpoint(dir, expected, &device)?;
+        let optimizer = AdamConfig::new()
+            .init()
+            .load(dir.join("optimizer.bpk"))
+            .map_err(|e| CheckpointError(format!("{}: optimizer.bpk: {e}", dir.display())))?;
+        let geometry = Geometry::new(&config);
+        Ok(Self { config, geometry, model, optimizer, step: state.step, seed: state.seed, task: state.task, device })
     }
 
     pub fn checkpoint_paths(dir: &Path) -> [PathBuf; 5] {
         ["config.json", "model.bpk", "optimizer.bpk", "state.json", "checksums.json"].map(|f| dir.join(f))
     }
+}
+
+/// The batch's scene grids [B, C, S, S, S] and crops [B, C, Q, Q, Q] on `device`.
+fn batch_inputs<'a>(
+    config: &KeyframeTransporterConfig,
+    samples: impl Iterator<Item = (&'a [f32], &'a [f32])>,
+    device: &Device,
+) -> (Tensor<5>, Tensor<5>) {
+    let (c, s, q) = (config.in_channels, config.scene_res, config.crop_res);
+    let (mut scenes, mut crops, mut b) = (Vec::new(), Vec::new(), 0);
+    for (scene, crop) in samples {
+        assert_eq!(scene.len(), c * s * s * s, "scene grid of {c} x {s}^3 values");
+        assert_eq!(crop.len(), c * q * q * q, "in-hand crop of {c} x {q}^3 values");
+        scenes.extend_from_slice(scene);
+        crops.extend_from_slice(crop);
+        b += 1;
+    }
+    (
+        Tensor::from_data(TensorData::new(scenes, [b, c, s, s, s]), device),
+        Tensor::from_data(TensorData::new(crops, [b, c, q, q, q]), device),
+    )
+}
+
+/// Coarse-to-fine inference of `model` (on `device`, without autodiff) for a batch: one U-Net
+/// pass, then each sample's search from its own argmax.
+pub(crate) fn predict_batch_with(
+    geometry: &Geometry,
+    model: &KeyframeTransporter,
+    device: &Device,
+    inputs: &[(&[f32], &[f32], [f32; 2])],
+) -> Vec<Prediction> {
+    if inputs.is_empty() {
+        return Vec::new();
+    }
+    let (scenes, crops) = batch_inputs(&geometry.config, inputs.iter().map(|(s, c, _)| (*s, *c)), device);
+    let proprio: Vec<[f32; 2]> = inputs.iter().map(|i| i.2).collect();
+    model
+        .forward_batch(geometry, scenes, crops, &proprio, None)
+        .into_iter()
+        .map(|out| {
+            // Each level's argmax was taken with the previous level's argmax as parent.
+            let choices = out.levels.iter().map(|l| l.argmax()).collect::<Vec<_>>();
+            let open = out.open.argmax(0).into_scalar::<i64>() == 1;
+            let collide = out.collide.argmax(0).into_scalar::<i64>() == 1;
+            (choices, open, collide)
+        })
+        .collect()
+}
+
+/// The world pose of a finest-level choice: the cell centre and the grid rotation.
+pub fn choice_pose(geometry: &Geometry, choice: &Choice, workspace_min: [f64; 3]) -> DPose3 {
+    let l = geometry.config.levels - 1;
+    let cell = geometry.config.cell(l);
+    let p = DVec3::new(
+        workspace_min[0] + (choice.cell[0] as f64 + 0.5) * cell,
+        workspace_min[1] + (choice.cell[1] as f64 + 0.5) * cell,
+        workspace_min[2] + (choice.cell[2] as f64 + 0.5) * cell,
+    );
+    let q = geometry.grids[l].rotations[choice.rotation];
+    DPose3::from_parts(p, DQuat::from_xyzw(q[0], q[1], q[2], q[3]))
+}
+
+/// What `state.json` records of a training run.
+pub(crate) struct RunState {
+    pub step: usize,
+    pub seed: u64,
+    pub task: Option<String>,
+}
+
+/// A checkpoint's config, its weights on `device` and its run state, after checking every
+/// file against `checksums.json`; with `expected`, a checkpoint of another config is refused
+/// with an error naming the first parameter whose shapes differ. The optimiser state is left
+/// on disk for the caller that trains.
+pub(crate) fn read_checkpoint(
+    dir: &Path,
+    expected: Option<&KeyframeTransporterConfig>,
+    device: &Device,
+) -> Result<(KeyframeTransporterConfig, KeyframeTransporter, RunState), CheckpointError> {
+    let bad = |what: String| CheckpointError(format!("{}: {what}", dir.display()));
+    if !dir.join("config.json").is_file() {
+        return Err(bad("no config.json: not a checkpoint folder".into()));
+    }
+    verify_checksums(dir).map_err(bad)?;
+    // A checkpoint written before the rotation grid could be aligned was trained on the
+    // unaligned grid; the default would silently give its rotation indices other meanings.
+    let raw: serde_json::Value = std::fs::read_to_string(dir.join("config.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str(&s).ok())
+        .unwrap_or_default();
+    if raw.is_object() && raw.get("align_top_down").is_none() {
+        return Err(bad("config.json has no \"align_top_down\": the checkpoint predates the aligned rotation grid (and the label fixes of the same release); train it again".into()));
+    }
+    // Likewise for the inputs: before "proprio" the networks had no gripper state or time,
+    // read the offset channels unturned, and the key grid's coarse cells sat half a fine
+    // cell off.
+    if raw.is_object() && raw.get("proprio").is_none() {
+        return Err(bad("config.json has no \"proprio\": the checkpoint predates the current inputs (gripper state and time, offsets in the gripper frame, cell-centred key grid); train it again".into()));
+    }
+    let config = KeyframeTransporterConfig::from_json_file(&dir.join("config.json")).map_err(bad)?;
+    config.validate().map_err(|e| bad(format!("config.json: {e}")))?;
+    let model = seeded_model(&config, device, 0);
+    if let Some(want) = expected {
+        let wanted = param_shapes(&seeded_model(want, device, 0));
+        let found = param_shapes(&model);
+        if let Some(((pa, sa), (_, sb))) = wanted.iter().zip(&found).find(|(a, b)| a != b) {
+            return Err(bad(format!("the checkpoint is for another model: parameter {pa} has shape {sb:?} in the checkpoint but {sa:?} in the requested config")));
+        }
+        if wanted.len() != found.len() {
+            return Err(bad(format!("the checkpoint is for another model: {} parameter tensors in the checkpoint, {} in the requested config", found.len(), wanted.len())));
+        }
+    }
+    let model = model.try_load_file(dir.join("model.bpk")).map_err(|e| bad(format!("model.bpk: {e}")))?;
+    let state: serde_json::Value = std::fs::read_to_string(dir.join("state.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str(&s).ok())
+        .ok_or_else(|| bad("state.json is missing or malformed".into()))?;
+    let number = |key: &str| {
+        state[key].as_u64().ok_or_else(|| bad(format!("state.json: \"{key}\" is missing or not a whole number")))
+    };
+    let run = RunState {
+        step: number("step")? as usize,
+        seed: number("seed")?,
+        task: state["task"].as_str().map(str::to_string),
+    };
+    Ok((config, model, run))
 }
 
 /// The checkpoint files `checksums.json` covers.

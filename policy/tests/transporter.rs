@@ -292,6 +292,39 @@ fn checkpoints_round_trip_and_refuse_other_configs() {
 }
 
 #[test]
+fn an_inference_model_loads_only_the_weights_and_chooses_what_its_trainer_chooses() {
+    let dir = std::env::temp_dir().join(format!("kt-infer-{}", std::process::id()));
+    let mut t = Transporter::new(tiny(), 6).unwrap();
+    let samples: Vec<_> = (0..3).map(|i| synthetic_sample(&t, 300 + i)).collect();
+    t.train_step(&samples);
+    t.task = Some("open_drawer".into());
+    t.save(&dir).unwrap();
+    let lean = policy::InferenceModel::load(&dir, Some(&tiny())).unwrap();
+    assert_eq!((lean.step, lean.task.as_deref()), (1, Some("open_drawer")));
+    assert_eq!(policy::train::param_shapes(&lean.model), shapes_of(&t));
+    let inputs: Vec<(&[f32], &[f32], [f32; 2])> =
+        samples.iter().map(|s| (&s.scene[..], &s.crop[..], s.proprio)).collect();
+    // The same weights through the same forward pass: the very same choices, near-ties of the
+    // barely trained model included.
+    assert_eq!(lean.predict_batch(&inputs), t.predict_batch(&inputs));
+    assert_eq!(lean.predict(inputs[1].0, inputs[1].1, inputs[1].2), t.predict(inputs[1].0, inputs[1].1, inputs[1].2));
+    assert_eq!(policy::InferenceModel::of(&t).predict_batch(&inputs), t.predict_batch(&inputs));
+    // A checkpoint of another config, and a damaged optimiser state (which inference does not
+    // read, but a damaged checkpoint is refused whichever way it is read).
+    let other = KeyframeTransporterConfig { features: 12, ..tiny() };
+    let err = policy::InferenceModel::load(&dir, Some(&other)).err().unwrap().to_string();
+    assert!(err.contains("in the checkpoint") && err.contains("12"), "{err}");
+    let opt = dir.join("optimizer.bpk");
+    let mut bytes = std::fs::read(&opt).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x40;
+    std::fs::write(&opt, bytes).unwrap();
+    let err = policy::InferenceModel::load(&dir, None).err().unwrap().to_string();
+    assert!(err.contains("optimizer.bpk") && err.contains("checksum"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn labels_of_any_pose_are_among_their_parents_candidates() {
     use rand::{Rng, SeedableRng};
     let t = Transporter::new(tiny(), 0).unwrap();
