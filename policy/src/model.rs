@@ -192,16 +192,26 @@ pub fn correlate_window(key: Tensor<4>, kernels: Tensor<5>, start: [i64; 3]) -> 
     let [c, t, _, _] = key.dims();
     let [_, _, k, _, _] = kernels.dims();
     let h = (k / 2) as i64;
-    let pad = (h + 2) as usize;
-    let device = key.device();
-    let padded = Tensor::zeros([c, t + 2 * pad, t + 2 * pad, t + 2 * pad], &device)
-        .slice_assign([0..c, pad..pad + t, pad..pad + t, pad..pad + t], key);
     let span = WINDOW + k - 1;
-    let r = |a: usize| {
-        let s = (start[a] - h + pad as i64) as usize;
-        s..s + span
-    };
-    let region = padded.slice([0..c, r(0), r(1), r(2)]);
+    // The region the window's scores read, cells start - h .. start - h + span per axis: the
+    // part inside the grid, sliced, then zeros for the part outside (only the region is
+    // padded, not the whole grid).
+    let mut inside = [0..0, 0..0, 0..0];
+    let mut pads = [(0usize, 0usize); 3];
+    for a in 0..3 {
+        let lo = start[a] - h;
+        let hi = lo + span as i64;
+        let (from, to) = (lo.clamp(0, t as i64), hi.clamp(0, t as i64));
+        if from >= to {
+            // The whole region lies outside the grid, where the key is zero.
+            let out = kernels.dims()[0] * WINDOW.pow(3);
+            return Tensor::zeros([out], &key.device());
+        }
+        inside[a] = from as usize..to as usize;
+        pads[a] = ((from - lo) as usize, (hi - to) as usize);
+    }
+    let [x, y, z] = inside;
+    let region = key.slice([0..c, x, y, z]).pad(pads, burn::tensor::ops::PadMode::Constant(0.0));
     let out = conv3d_stride1(region.unsqueeze::<5>(), kernels, None, 0);
     let n = out.dims().iter().product::<usize>();
     out.reshape([n])

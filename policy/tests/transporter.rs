@@ -4,7 +4,7 @@
 
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
-use policy::model::{correlate_dense, rotate_kernels, WINDOW};
+use policy::model::{correlate_dense, correlate_window, rotate_kernels, WINDOW};
 use policy::sampling::rotation_table;
 use policy::so3_grid::{angle_between, quat_conj, quat_mul, So3Grid};
 use policy::train::{compute_device, StepStats, TrainSample};
@@ -202,6 +202,43 @@ fn batched_inference_chooses_for_each_observation_what_it_chooses_alone() {
         assert_eq!(p.0, x.label.levels);
     }
     assert!(t.predict_batch(&[]).is_empty());
+}
+
+#[test]
+fn window_scores_equal_dense_scores_at_every_border_of_the_grid() {
+    use rand::{Rng, SeedableRng};
+    let device = Device::flex();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+    let (c, t, k, r) = (3, 10, 5, 2);
+    let mut values = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.random_range(-1.0..1.0)).collect() };
+    let key: Tensor<4> = Tensor::from_data(TensorData::new(values(c * t * t * t), [c, t, t, t]), &device);
+    let kernels: Tensor<5> = Tensor::from_data(TensorData::new(values(r * c * k * k * k), [r, c, k, k, k]), &device);
+    let dense: Vec<f32> = correlate_dense(key.clone(), kernels.clone()).into_data().try_into_vec().unwrap();
+    // Windows past the low border, inside, past the high border, and mixed per axis.
+    let w = WINDOW as i64;
+    for start in [[-2, -2, -2], [2, 3, 1], [t as i64 - 4, t as i64 - 4, t as i64 - 4], [-3, 4, t as i64 - 2]] {
+        let window: Vec<f32> =
+            correlate_window(key.clone(), kernels.clone(), start).into_data().try_into_vec().unwrap();
+        assert_eq!(window.len(), r * WINDOW.pow(3));
+        for ri in 0..r {
+            for (i, d) in (0..w * w * w).map(|i| (i as usize, [i / (w * w), (i / w) % w, i % w])) {
+                let cell = [0, 1, 2].map(|a| start[a] + d[a]);
+                if cell.iter().any(|&v| v < 0 || v >= t as i64) {
+                    continue;
+                }
+                let [x, y, z] = cell.map(|v| v as usize);
+                let want = dense[ri * t * t * t + (x * t + y) * t + z];
+                let got = window[ri * WINDOW.pow(3) + i];
+                assert!(
+                    (got - want).abs() < 1e-4,
+                    "window at {start:?}, rotation {ri}, cell {cell:?}: {got} against {want}"
+                );
+            }
+        }
+    }
+    // A window whose whole region lies outside the grid scores zero.
+    let outside: Vec<f32> = correlate_window(key, kernels, [t as i64 + 3; 3]).into_data().try_into_vec().unwrap();
+    assert!(outside.len() == r * WINDOW.pow(3) && outside.iter().all(|&v| v == 0.0));
 }
 
 #[test]
