@@ -150,6 +150,13 @@ enum Command {
         /// renderer and policy; the results are the same for any number.
         #[arg(long)]
         jobs: Option<usize>,
+        /// A learned policy's observations per forward pass. Above 1, one model serves every
+        /// worker, batching the observations waiting when it is free, up to this many (for a
+        /// GPU, where one copy per worker costs memory). 1 (the default) gives every worker a
+        /// copy of its own: on a CPU that is faster, as the workers' forward passes then overlap
+        /// each other's simulation and rendering.
+        #[arg(long, default_value_t = 1)]
+        inference_batch: usize,
         /// Base seed of the test episodes (test seeds are disjoint from training seeds).
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -273,6 +280,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             variation,
             ignore_collisions_skips_table,
             jobs,
+            inference_batch,
             seed,
             out,
             resume,
@@ -306,7 +314,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             if options.jobs == 0 {
                 bail!("--jobs must be at least 1");
             }
-            eval(&task, &policy, options, &out, shard, shards)
+            if inference_batch == 0 {
+                bail!("--inference-batch must be at least 1");
+            }
+            eval(&task, &policy, options, inference_batch, &out, shard, shards)
         }
         Command::Results { what: ResultsWhat::Merge { dirs, out, allow_partial } } => {
             let refs: Vec<&std::path::Path> = dirs.iter().map(|d| d.as_path()).collect();
@@ -904,6 +915,7 @@ fn eval(
     task_names: &[String],
     policy_spec: &str,
     mut options: harness::eval::BatchOptions,
+    inference_batch: usize,
     out: &std::path::Path,
     shard: Option<String>,
     shards: Option<u64>,
@@ -937,15 +949,16 @@ fn eval(
     let mut total = Vec::new();
     let start = Instant::now();
     type Factory = Box<harness::eval::PolicyFactory<'static>>;
-    // One run per checkpoint: the transporter has one per task. Each worker loads its own copy.
-    let groups: Vec<(Vec<Arc<dyn harness::task::Task>>, Factory, String, serde_json::Value)> = if let Some(ckpt) =
-        policy_spec.strip_prefix("transporter:")
-    {
+    // One run per checkpoint: the transporter has one per task. Its workers share one model
+    // behind an inference server (or, with --inference-batch 1, each loads its own copy).
+    type Group =
+        (Vec<Arc<dyn harness::task::Task>>, Factory, String, serde_json::Value, Option<Arc<policy::InferenceServer>>);
+    let groups: Vec<Group> = if let Some(ckpt) = policy_spec.strip_prefix("transporter:") {
         let root = std::path::PathBuf::from(ckpt);
         let mut g = Vec::new();
         for t in task_list {
             let dir = policy::manifest::resolve(&root, t.name()).map_err(anyhow::Error::msg)?;
-            // Loaded once here so a bad checkpoint is reported before any episode runs.
+            // Loaded here so a bad checkpoint is reported before any episode runs.
             let tr = policy::InferenceModel::load(&dir, None)?;
             if let Some(trained) = tr.task.as_deref().filter(|&trained| trained != t.name()) {
                 bail!(
@@ -957,11 +970,30 @@ fn eval(
             let config = serde_json::to_value(&tr.config).unwrap_or_default();
             let name = format!("transporter:{ckpt}");
             let label = name.clone();
-            let factory: Factory = Box::new(move |_: &dyn harness::task::Task| {
-                let tr = policy::InferenceModel::load(&dir, None).map_err(|e| e.to_string())?;
-                Ok(Box::new(policy::TransporterPolicy::new(tr, label.clone())) as Box<dyn harness::policy::Policy>)
-            });
-            g.push((vec![t], factory, name, config));
+            let (factory, server): (Factory, _) = if inference_batch > 1 {
+                let server = Arc::new(policy::InferenceServer::start(
+                    policy::TransporterPolicy::new(tr, label),
+                    inference_batch,
+                ));
+                let serving = server.clone();
+                (
+                    Box::new(move |_: &dyn harness::task::Task| {
+                        Ok(Box::new(serving.client()) as Box<dyn harness::policy::Policy>)
+                    }),
+                    Some(server),
+                )
+            } else {
+                drop(tr);
+                (
+                    Box::new(move |_: &dyn harness::task::Task| {
+                        let tr = policy::InferenceModel::load(&dir, None).map_err(|e| e.to_string())?;
+                        Ok(Box::new(policy::TransporterPolicy::new(tr, label.clone()))
+                            as Box<dyn harness::policy::Policy>)
+                    }),
+                    None,
+                )
+            };
+            g.push((vec![t], factory, name, config, server));
         }
         g
     } else {
@@ -984,11 +1016,11 @@ fn eval(
             other => bail!("unknown policy \"{other}\": use scripted, random, replay:DEMOS or transporter:CKPT"),
         };
         let name = factory(task_list[0].as_ref()).map_err(anyhow::Error::msg)?.name();
-        vec![(task_list, factory, name, serde_json::json!({}))]
+        vec![(task_list, factory, name, serde_json::json!({}), None)]
     };
     let multi = groups.len() > 1;
     let mut summaries = Vec::new();
-    for (ts, factory, name, config) in groups {
+    for (ts, factory, name, config, server) in groups {
         let dir = if multi { out.join(ts[0].name()) } else { out.to_path_buf() };
         let info = RunInfo {
             policy: name,
@@ -1028,6 +1060,23 @@ fn eval(
         })
         .map_err(anyhow::Error::msg)?;
         bar.finish_and_clear();
+        if let Some(server) = &server {
+            let stats = server.stats();
+            let sizes: Vec<String> = stats
+                .batches
+                .iter()
+                .enumerate()
+                .filter(|(_, &n)| n > 0)
+                .map(|(k, n)| format!("{n} of {}", k + 1))
+                .collect();
+            println!(
+                "{}: {} observations in {} forward passes ({})",
+                ts[0].name(),
+                stats.observations(),
+                stats.batches.iter().sum::<usize>(),
+                sizes.join(", ")
+            );
+        }
         total.push(ran);
         summaries.push((dir, s));
     }

@@ -279,6 +279,41 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
     assert_eq!(tasks.len(), 2, "{summary}");
     assert!(tasks.contains(&"push_buttons") && tasks.contains(&"open_drawer"), "{tasks:?}");
     assert_eq!(std::fs::read_to_string(results.join("episodes.jsonl")).unwrap().lines().count(), 2);
+    // One model served to two workers gives the records that every worker with its own copy
+    // gives: each observation's keyframe does not depend on what it was batched with, and each
+    // answer reaches the worker that asked.
+    let mut records = Vec::new();
+    for (jobs, batch) in [("2", "2"), ("1", "1")] {
+        let dir = root.join(format!("served_{jobs}_{batch}"));
+        let (code, out, err) = kt(&[
+            "eval",
+            "--task",
+            "push_buttons",
+            "--policy",
+            &policy,
+            "--episodes",
+            "3",
+            "--jobs",
+            jobs,
+            "--inference-batch",
+            batch,
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{out}\n{err}");
+        assert_eq!(
+            out.contains("forward passes"),
+            batch != "1",
+            "the server reports its batches only when serving: {out}"
+        );
+        records.push(std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap());
+    }
+    assert_eq!(records[0].lines().count(), 3);
+    assert_eq!(records[0], records[1]);
+    let (code, _, err) =
+        kt(&["eval", "--task", "push_buttons", "--policy", &policy, "--episodes", "1", "--inference-batch", "0"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--inference-batch must be at least 1"), "{err}");
     // A task the manifest does not list is refused by name before any episode runs.
     let (code, _, err) = kt(&["eval", "--task", "close_jar", "--policy", &policy, "--episodes", "1", "--out", d]);
     assert_ne!(code, 0);

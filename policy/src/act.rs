@@ -5,6 +5,7 @@ use crate::infer::InferenceModel;
 use harness::execute::{Keyframe, Motion};
 use harness::observation::Observation;
 use harness::voxel::SCENE_MIN;
+use rayon::prelude::*;
 
 pub struct TransporterPolicy {
     pub model: InferenceModel,
@@ -27,8 +28,10 @@ impl TransporterPolicy {
     /// the U-Nets; keyframe i is the one `act` gives for observation i alone.
     pub fn act_batch(&self, observations: &[Observation]) -> Vec<Keyframe> {
         let cfg = &self.model.config;
+        // Each observation's grid and crop on its own rayon task: a server answering several
+        // workers would otherwise voxelize their observations one after another.
         let inputs: Vec<(Vec<f32>, Vec<f32>, [f32; 2])> = observations
-            .iter()
+            .par_iter()
             .map(|obs| {
                 let grid = scene_grid(obs, cfg.scene_res);
                 let crop = crop_at(cfg, &grid, &obs.tcp);

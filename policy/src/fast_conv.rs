@@ -241,21 +241,12 @@ fn forward(x: &FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
     }
     let xs = contiguous(x);
     let ws = contiguous(w);
-    let cells_per_tile = TILE_CELLS.min(TILE_FLOATS / rows).max(ow);
-    let lines_per_tile = (cells_per_tile / ow).max(1);
-    let lines = od * oh;
-    let tiles_per_item = lines.div_ceil(lines_per_tile);
+    let tiles = LineTiles::new(rows, [od, oh, ow]);
     let dst = SendPtr(out.as_mut_ptr());
-    (0..b * tiles_per_item).into_par_iter().for_each(|tile| {
-        let (bi, t) = (tile / tiles_per_item, tile % tiles_per_item);
-        let l0 = t * lines_per_tile;
-        let l1 = (l0 + lines_per_tile).min(lines);
-        let n = (l1 - l0) * ow;
+    (0..b * tiles.per_item).into_par_iter().for_each(|tile| {
+        let (bi, l0, n) = tiles.get(tile);
         let xb = &xs[bi * c * d * h * wd..(bi + 1) * c * d * h * wd];
-        TILE.with_borrow_mut(|cols| {
-            // Every element is written by im2col_lines.
-            cols.resize(rows * n, 0.0);
-            im2col_lines(&mut cols[..rows * n], xb, [d, h, wd], [kd, kh, kw], [l0, l1, oh, ow], padding);
+        tiles.with_columns(tile, xb, [d, h, wd], [kd, kh, kw], padding, |cols| {
             // out[bi, :, l0 * ow .. l1 * ow] = w [O, rows] x cols [rows, n].
             // SAFETY: the destination block, o rows of n floats at a stride of `cells` from
             // bi * o * cells + l0 * ow, lies inside `out` and is this tile's alone (tiles cover
@@ -287,6 +278,61 @@ fn forward(x: &FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
         });
     });
     FlexTensor::from_data(TensorData::new(out, [b, o, od, oh, ow]))
+}
+
+/// How [`forward`] and [`weight_grad`] cut each batch item's output into tiles of whole
+/// output lines (line l is output depth l / oh, row l % oh), about `TILE_CELLS` cells each.
+struct LineTiles {
+    /// Output lines per tile, and tiles per batch item.
+    lines_per_tile: usize,
+    per_item: usize,
+    /// Output cells per side (depth, rows, columns).
+    out: [usize; 3],
+    /// im2col rows: input channels times kernel taps.
+    rows: usize,
+}
+
+impl LineTiles {
+    fn new(rows: usize, out: [usize; 3]) -> Self {
+        let [od, oh, ow] = out;
+        let cells_per_tile = TILE_CELLS.min(TILE_FLOATS / rows.max(1)).max(ow);
+        let lines_per_tile = (cells_per_tile / ow.max(1)).max(1);
+        Self { lines_per_tile, per_item: (od * oh).div_ceil(lines_per_tile), out, rows }
+    }
+
+    /// Tile `tile`'s lines: (first, end).
+    fn lines(&self, tile: usize) -> (usize, usize) {
+        let l0 = (tile % self.per_item) * self.lines_per_tile;
+        (l0, (l0 + self.lines_per_tile).min(self.out[0] * self.out[1]))
+    }
+
+    /// Tile `tile`'s batch item, first line and number of cells.
+    fn get(&self, tile: usize) -> (usize, usize, usize) {
+        let (l0, l1) = self.lines(tile);
+        (tile / self.per_item, l0, (l1 - l0) * self.out[2])
+    }
+
+    /// `f` on tile `tile`'s im2col block [rows, cells] of batch item `xb` (its input
+    /// [C, D, H, W]), written into this thread's reused buffer.
+    fn with_columns<R>(
+        &self,
+        tile: usize,
+        xb: &[f32],
+        dims: [usize; 3],
+        kernel: [usize; 3],
+        padding: usize,
+        f: impl FnOnce(&[f32]) -> R,
+    ) -> R {
+        let (l0, l1) = self.lines(tile);
+        let [_, oh, ow] = self.out;
+        let len = self.rows * (l1 - l0) * ow;
+        TILE.with_borrow_mut(|cols| {
+            // Every element is written by im2col_lines.
+            cols.resize(len, 0.0);
+            im2col_lines(&mut cols[..len], xb, dims, kernel, [l0, l1, oh, ow], padding);
+            f(&cols[..len])
+        })
+    }
 }
 
 /// A pointer shared by the tiles of [`forward`], which write disjoint parts of one buffer.
@@ -402,25 +448,17 @@ fn weight_grad(x: &FlexTensor, grad: &FlexTensor, w_dims: &[usize; 5], padding: 
     }
     let xs = contiguous(x);
     let gs = contiguous(grad);
-    let cells_per_tile = TILE_CELLS.min(TILE_FLOATS / rows).max(ow);
-    let lines_per_tile = (cells_per_tile / ow).max(1);
-    let lines = od * oh;
-    let tiles_per_item = lines.div_ceil(lines_per_tile);
+    let tiles = LineTiles::new(rows, [od, oh, ow]);
     // dw^T [rows, O], column j holding output channel j's gradient.
-    let dw_t = (0..b * tiles_per_item)
+    let dw_t = (0..b * tiles.per_item)
         .into_par_iter()
         .fold(
             || vec![0f32; rows * o],
             |mut acc, tile| {
-                let (bi, t) = (tile / tiles_per_item, tile % tiles_per_item);
-                let l0 = t * lines_per_tile;
-                let l1 = (l0 + lines_per_tile).min(lines);
-                let n = (l1 - l0) * ow;
+                let (bi, l0, n) = tiles.get(tile);
                 let xb = &xs[bi * c * d * h * wd..(bi + 1) * c * d * h * wd];
                 let gb = &gs[bi * o * cells..(bi + 1) * o * cells];
-                TILE.with_borrow_mut(|cols| {
-                    cols.resize(rows * n, 0.0);
-                    im2col_lines(&mut cols[..rows * n], xb, [d, h, wd], [kd, kh, kw], [l0, l1, oh, ow], padding);
+                tiles.with_columns(tile, xb, [d, h, wd], [kd, kh, kw], padding, |cols| {
                     // acc [rows, O] += cols [rows, n] x g^T [n, O], where g^T's column j is the
                     // output gradient of channel j over this tile's cells.
                     // SAFETY: acc is rows x O (row stride 1, column stride rows); lhs is the
