@@ -163,26 +163,12 @@ fn input_grad_scattered(grad: &FlexTensor, w: &FlexTensor, padding: usize, x_dim
             // ws[ci * taps + t + j * c * taps] for t < taps, j < O, inside w; rhs is g, O x
             // cells with row stride cells.
             unsafe {
-                gemm::gemm(
-                    taps,
-                    cells,
-                    o,
-                    cols.as_mut_ptr(),
-                    1,
-                    cells as isize,
+                matmul(
+                    [taps, cells, o],
+                    View::new(cols.as_mut_ptr(), 1, cells),
                     false,
-                    ws.as_ptr().add(ci * taps),
-                    (c * taps) as isize,
-                    1,
-                    g.as_ptr(),
-                    1,
-                    cells as isize,
-                    1.0,
-                    1.0,
-                    false,
-                    false,
-                    false,
-                    gemm::Parallelism::None,
+                    View::new(ws.as_ptr().add(ci * taps), c * taps, 1),
+                    View::new(g.as_ptr(), 1, cells),
                 );
             }
             for (t, row) in cols[..taps * cells].chunks(cells).enumerate() {
@@ -212,6 +198,9 @@ fn input_grad_scattered(grad: &FlexTensor, w: &FlexTensor, padding: usize, x_dim
     });
     FlexTensor::from_data(TensorData::new(dx, [b, c, d, h, wd]))
 }
+
+/// Tiles whose weight-gradient products one rayon task sums before the tasks' sums are added.
+const TILES_PER_GROUP: usize = 4;
 
 /// Output cells per tile of the forward convolution: the tile's im2col block (kernel taps x
 /// cells) and its output stay in a core's cache, where one block for a whole grid would not.
@@ -253,26 +242,12 @@ fn forward(x: &FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
             // disjoint line ranges of one batch item); lhs is the O x rows weight (row stride
             // rows) and rhs the rows x n block just written (row stride n).
             unsafe {
-                gemm::gemm(
-                    o,
-                    n,
-                    rows,
-                    dst.get().add(bi * o * cells + l0 * ow),
-                    1,
-                    cells as isize,
+                matmul(
+                    [o, n, rows],
+                    View::new(dst.get().add(bi * o * cells + l0 * ow), 1, cells),
                     false,
-                    ws.as_ptr(),
-                    1,
-                    rows as isize,
-                    cols.as_ptr(),
-                    1,
-                    n as isize,
-                    1.0,
-                    1.0,
-                    false,
-                    false,
-                    false,
-                    gemm::Parallelism::None,
+                    View::new(ws.as_ptr(), 1, rows),
+                    View::new(cols.as_ptr(), 1, n),
                 );
             }
         });
@@ -333,6 +308,57 @@ impl LineTiles {
             f(&cols[..len])
         })
     }
+}
+
+/// A matrix for [`matmul`]: its first element, and the steps between neighbours along a row
+/// (column stride) and down a column (row stride), in elements.
+#[derive(Clone, Copy)]
+struct View<P> {
+    ptr: P,
+    col_stride: isize,
+    row_stride: isize,
+}
+
+impl<P> View<P> {
+    fn new(ptr: P, col_stride: usize, row_stride: usize) -> Self {
+        Self { ptr, col_stride: col_stride as isize, row_stride: row_stride as isize }
+    }
+}
+
+/// dst [m, n] = lhs [m, k] x rhs [k, n], added to dst's values when `accumulate`; on the calling
+/// thread alone (every caller already runs one rayon task per tile or channel).
+///
+/// # Safety
+/// Each view must address its whole matrix inside one live allocation, and dst must overlap
+/// neither operand.
+unsafe fn matmul(
+    [m, n, k]: [usize; 3],
+    dst: View<*mut f32>,
+    accumulate: bool,
+    lhs: View<*const f32>,
+    rhs: View<*const f32>,
+) {
+    gemm::gemm(
+        m,
+        n,
+        k,
+        dst.ptr,
+        dst.col_stride,
+        dst.row_stride,
+        accumulate,
+        lhs.ptr,
+        lhs.col_stride,
+        lhs.row_stride,
+        rhs.ptr,
+        rhs.col_stride,
+        rhs.row_stride,
+        1.0,
+        1.0,
+        false,
+        false,
+        false,
+        gemm::Parallelism::None,
+    )
 }
 
 /// A pointer shared by the tiles of [`forward`], which write disjoint parts of one buffer.
@@ -409,8 +435,12 @@ fn im2col_lines(
                             let first = ((plane + v0 + bb - p) * w) as isize + e as isize - p as isize;
                             let from = first.max(0) as usize;
                             let skip = (from as isize - first) as usize;
-                            let len = (valid.len() - skip).min(x.len() - from);
-                            valid[skip..skip + len].copy_from_slice(&x[from..from + len]);
+                            // Saturating: on a grid narrower than the padding the shifted run
+                            // can start past the block or end before it begins.
+                            let len = valid.len().saturating_sub(skip).min(x.len().saturating_sub(from));
+                            if len > 0 {
+                                valid[skip..skip + len].copy_from_slice(&x[from..from + len]);
+                            }
                             if lo > 0 || hi < ow {
                                 for line in valid.chunks_mut(ow) {
                                     line[..lo].fill(0.0);
@@ -449,12 +479,16 @@ fn weight_grad(x: &FlexTensor, grad: &FlexTensor, w_dims: &[usize; 5], padding: 
     let xs = contiguous(x);
     let gs = contiguous(grad);
     let tiles = LineTiles::new(rows, [od, oh, ow]);
-    // dw^T [rows, O], column j holding output channel j's gradient.
-    let dw_t = (0..b * tiles.per_item)
+    // dw^T [rows, O], column j holding output channel j's gradient. The tiles are summed in
+    // fixed groups, each in tile order, and the groups' sums in group order: the additions
+    // happen in the same order whatever the thread count and however rayon splits the work, so
+    // a run is reproducible to the bit (a resumed run equals one that never stopped).
+    let total = b * tiles.per_item;
+    let groups: Vec<Vec<f32>> = (0..total.div_ceil(TILES_PER_GROUP))
         .into_par_iter()
-        .fold(
-            || vec![0f32; rows * o],
-            |mut acc, tile| {
+        .map(|g| {
+            let mut acc = vec![0f32; rows * o];
+            for tile in g * TILES_PER_GROUP..((g + 1) * TILES_PER_GROUP).min(total) {
                 let (bi, l0, n) = tiles.get(tile);
                 let xb = &xs[bi * c * d * h * wd..(bi + 1) * c * d * h * wd];
                 let gb = &gs[bi * o * cells..(bi + 1) * o * cells];
@@ -465,37 +499,23 @@ fn weight_grad(x: &FlexTensor, grad: &FlexTensor, w_dims: &[usize; 5], padding: 
                     // rows x n block just written (row stride n); rhs reads gb[j * cells +
                     // l0 * ow + t] for j < O, t < n, inside gb since l0 * ow + n <= cells.
                     unsafe {
-                        gemm::gemm(
-                            rows,
-                            o,
-                            n,
-                            acc.as_mut_ptr(),
-                            rows as isize,
-                            1,
+                        matmul(
+                            [rows, o, n],
+                            View::new(acc.as_mut_ptr(), rows, 1),
                             true,
-                            cols.as_ptr(),
-                            1,
-                            n as isize,
-                            gb.as_ptr().add(l0 * ow),
-                            cells as isize,
-                            1,
-                            1.0,
-                            1.0,
-                            false,
-                            false,
-                            false,
-                            gemm::Parallelism::None,
+                            View::new(cols.as_ptr(), 1, n),
+                            View::new(gb.as_ptr().add(l0 * ow), cells, 1),
                         );
                     }
                 });
-                acc
-            },
-        )
-        .reduce_with(|mut a, b| {
-            a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
-            a
+            }
+            acc
         })
-        .expect("at least one tile");
+        .collect();
+    let mut dw_t = vec![0f32; rows * o];
+    for group in &groups {
+        dw_t.iter_mut().zip(group).for_each(|(x, y)| *x += y);
+    }
     // Stored [rows, O] with the row index fastest: element (r, j) at j * rows + r, which is
     // w's own layout [O, C, kd, kh, kw].
     FlexTensor::from_data(TensorData::new(dw_t, *w_dims))

@@ -17,7 +17,7 @@ use std::thread::JoinHandle;
 
 struct Request {
     observation: Observation,
-    reply: Sender<Keyframe>,
+    reply: Sender<Result<Keyframe, String>>,
 }
 
 /// How many batches the server ran, and of what sizes (for reports).
@@ -90,9 +90,9 @@ fn serve(policy: TransporterPolicy, receiver: Receiver<Request>, max_batch: usiz
             }
         }
         let size = batch.len();
-        let (observations, replies): (Vec<Observation>, Vec<Sender<Keyframe>>) =
+        let (observations, replies): (Vec<Observation>, Vec<Sender<Result<Keyframe, String>>>) =
             batch.into_iter().map(|r| (r.observation, r.reply)).unzip();
-        let keyframes = policy.act_batch(&observations);
+        let answers = answer(&policy, &observations);
         {
             let mut s = stats.lock().unwrap_or_else(|e| e.into_inner());
             if s.batches.len() < size {
@@ -100,11 +100,34 @@ fn serve(policy: TransporterPolicy, receiver: Receiver<Request>, max_batch: usiz
             }
             s.batches[size - 1] += 1;
         }
-        for (reply, keyframe) in replies.into_iter().zip(keyframes) {
+        for (reply, answer) in replies.into_iter().zip(answers) {
             // A client that gave up waiting is no error of the others.
-            let _ = reply.send(keyframe);
+            let _ = reply.send(answer);
         }
     }
+}
+
+/// The batch's keyframes; if the batched pass panics, each observation alone, so that only
+/// the one that fails gets an error (as it would with a copy of the model per worker) and the
+/// server goes on.
+fn answer(policy: &TransporterPolicy, observations: &[Observation]) -> Vec<Result<Keyframe, String>> {
+    let quiet = std::panic::AssertUnwindSafe(policy);
+    if let Ok(keyframes) = std::panic::catch_unwind(|| quiet.act_batch(observations)) {
+        return keyframes.into_iter().map(Ok).collect();
+    }
+    observations
+        .iter()
+        .map(|o| {
+            std::panic::catch_unwind(|| quiet.act(o)).map_err(|panic| {
+                let what = panic
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_else(|| "a panic".into());
+                format!("the policy panicked: {what}")
+            })
+        })
+        .collect()
 }
 
 /// A worker's handle on an [`InferenceServer`].
@@ -123,6 +146,6 @@ impl harness::policy::Policy for ServedPolicy {
         self.sender
             .send(Request { observation: observation.clone(), reply })
             .map_err(|_| "the inference server has stopped".to_string())?;
-        answer.recv().map_err(|_| "the inference server stopped before answering".to_string())
+        answer.recv().map_err(|_| "the inference server stopped before answering".to_string())?
     }
 }

@@ -62,10 +62,15 @@ pub fn conv3d_stride2(x: Tensor<5>, weight: Tensor<5>, bias: Option<Tensor<1>>, 
     assert!(d == h && h == w, "conv3d_stride2: a cubic grid, not {d}x{h}x{w}");
     assert!(d + 2 * padding >= k, "conv3d_stride2: {d} cells padded by {padding} are fewer than the kernel's {k}");
     let m = (d + 2 * padding - k) / STRIDE + 1;
-    // x' needs 2(m + 1) cells: the output's m cells and the 2-tap kernel's one more.
-    let after = STRIDE * (m + 1) - padding - d;
-    let pad = [(padding, after); 3];
-    let xp = x.pad(pad, PadMode::Constant(0.0));
+    // x' needs 2(m + 1) cells: the output's m cells and the 2-tap kernel's one more. Cells past
+    // them are never read (an odd grid without padding has one), so they are cut.
+    let needed = STRIDE * (m + 1);
+    let xp = if padding + d <= needed {
+        x.pad([(padding, needed - padding - d); 3], PadMode::Constant(0.0))
+    } else {
+        let keep = 0..needed - padding;
+        x.slice([0..b, 0..c, keep.clone(), keep.clone(), keep]).pad([(padding, 0); 3], PadMode::Constant(0.0))
+    };
     let n = m + 1;
     // [B, C, j_z, u_z, j_y, u_y, j_x, u_x] -> [B, C, u_z, u_y, u_x, j_z, j_y, j_x].
     let phases = xp.reshape([b, c, n, STRIDE, n, STRIDE, n, STRIDE]).permute([0, 1, 3, 5, 7, 2, 4, 6]).reshape([
@@ -199,8 +204,21 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         // The key network's cell-centred 4^3 kernels on even grids, the query network's 3^3
         // kernels on odd ones, grids as small as the kernel reaches, and a batch of 2.
-        for (cell_centred, size, batch) in [(true, 8, 2), (true, 2, 1), (false, 9, 1), (false, 5, 2), (false, 3, 1)] {
-            let conv = downsampling(3, 4, cell_centred, &device);
+        // Last, unpadded kernels: 4^3 on an odd grid, whose last cell no output reads, and 3^3.
+        let unpadded = |k: usize| {
+            burn::nn::conv::Conv3dConfig::new([3, 4], [k; 3])
+                .with_stride([2, 2, 2])
+                .with_padding(PaddingConfig3d::Explicit(0, 0, 0))
+                .init(&device)
+        };
+        let cases =
+            [(true, 8, 2), (true, 2, 1), (false, 9, 1), (false, 5, 2), (false, 3, 1), (true, 7, 1), (false, 6, 1)];
+        for (i, (cell_centred, size, batch)) in cases.into_iter().enumerate() {
+            let conv = match i {
+                5 => unpadded(4),
+                6 => unpadded(3),
+                _ => downsampling(3, 4, cell_centred, &device),
+            };
             let bias = conv.bias.clone().expect("a bias");
             let x = random([batch, 3, size, size, size], &mut rng, &device);
             let run = |phased: bool, x: Tensor<5>| if phased { down(&conv, x) } else { conv.forward(x) };
