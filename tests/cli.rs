@@ -11,6 +11,20 @@ fn kt(args: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// `cmd`'s output, retried while the kernel reports the program busy (ETXTBSY): a test on
+/// another thread that forks while this one copies an executable holds the copy open for
+/// writing in its child until that child's exec, and running the copy then fails.
+fn output_of_copied(cmd: &mut Command) -> std::process::Output {
+    const ETXTBSY: i32 = 26;
+    for _ in 0..200 {
+        match cmd.output() {
+            Err(e) if e.raw_os_error() == Some(ETXTBSY) => std::thread::sleep(std::time::Duration::from_millis(10)),
+            other => return other.expect("the copied kt runs"),
+        }
+    }
+    panic!("the copied kt stayed busy for 2 s")
+}
+
 fn last_json(stdout: &str) -> serde_json::Value {
     serde_json::from_str(stdout.lines().last().expect("output")).expect("last line is JSON")
 }
@@ -141,12 +155,12 @@ fn an_installed_kt_finds_its_scenes_without_the_source_tree() {
     std::fs::create_dir_all(&dir).unwrap();
     let exe = dir.join("kt");
     std::fs::copy(env!("CARGO_BIN_EXE_kt"), &exe).unwrap();
-    let out = Command::new(&exe)
-        .args(["run-demo", "--task", "push_buttons", "--seed", "1"])
-        .env_remove("KT_SCENES")
-        .current_dir(&dir)
-        .output()
-        .unwrap();
+    let out = output_of_copied(
+        Command::new(&exe)
+            .args(["run-demo", "--task", "push_buttons", "--seed", "1"])
+            .env_remove("KT_SCENES")
+            .current_dir(&dir),
+    );
     assert!(out.status.success(), "{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     // The embedded copy is the source tree's scenes folder, file for file.
     if std::env::var_os("KT_SCENES").is_none() {
@@ -156,7 +170,7 @@ fn an_installed_kt_finds_its_scenes_without_the_source_tree() {
     // A scenes folder beside the program takes precedence, and a broken one is reported.
     std::fs::create_dir_all(dir.join("scenes/ur5")).unwrap();
     std::fs::write(dir.join("scenes/ur5/ur5.urdf"), "<robot name=\"broken\">").unwrap();
-    let out = Command::new(&exe).args(["robot"]).env_remove("KT_SCENES").output().unwrap();
+    let out = output_of_copied(Command::new(&exe).args(["robot"]).env_remove("KT_SCENES"));
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("ur5.urdf"), "{}", String::from_utf8_lossy(&out.stderr));
     let _ = std::fs::remove_dir_all(&dir);
