@@ -765,18 +765,15 @@ fn demos(
     Ok(if report.written.len() + report.existing.len() > 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
-fn policy_config(name: &str) -> Result<policy::KeyframeTransporterConfig> {
-    if let Some(c) = policy::KeyframeTransporterConfig::preset(name) {
+fn policy_config(name: &str) -> Result<policy::TrainingConfig> {
+    if let Some(c) = policy::TrainingConfig::preset(name) {
         return Ok(c);
     }
     let path = std::path::Path::new(name);
     if path.is_file() {
-        return policy::KeyframeTransporterConfig::from_json_file(path).map_err(anyhow::Error::msg);
+        return policy::TrainingConfig::from_json_file(path).map_err(anyhow::Error::msg);
     }
-    bail!(
-        "unknown config \"{name}\": use {}, or a config JSON file",
-        policy::KeyframeTransporterConfig::PRESETS.join(", ")
-    )
+    bail!("unknown config \"{name}\": use {}, or a config JSON file", policy::TrainingConfig::PRESETS.join(", "))
 }
 
 /// How one `kt train` run goes.
@@ -810,7 +807,7 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
     let cfg = policy_config(config)?;
     let out = run.out;
     let mut t = if run.resume && out.join("config.json").exists() {
-        let t = policy::Transporter::load(out, Some(&cfg))?;
+        let t = policy::Transporter::load(out, Some(&cfg.model))?;
         if t.task.as_deref().is_some_and(|t| t != task) {
             bail!("{}: the checkpoint was trained for task {}, not {task}", out.display(), t.task.unwrap_or_default());
         }

@@ -247,12 +247,12 @@ fn fuzz_the_episode_reader() {
 #[test]
 fn fuzz_the_config_parser() {
     let dir = scratch("config");
-    let seed = serde_json::to_vec_pretty(&policy::KeyframeTransporterConfig::cpu_small()).unwrap();
+    let seed = serde_json::to_vec_pretty(&policy::TrainingConfig::cpu_small()).unwrap();
     let mut r = runner(10_000);
     r.run(&prop::collection::vec(edit(), 1..5), |edits| {
         let file = dir.join("c.json");
         std::fs::write(&file, apply(&seed, &edits)).unwrap();
-        match policy::KeyframeTransporterConfig::from_json_file(&file) {
+        match policy::TrainingConfig::from_json_file(&file) {
             Ok(c) => prop_assert!(c.validate().is_ok()),
             Err(e) => prop_assert!(e.contains("c.json"), "{e}"),
         }

@@ -27,7 +27,7 @@ impl TransporterPolicy {
     /// [`Self::act`] for several observations (of different episodes) in one forward pass of
     /// the U-Nets; keyframe i is the one `act` gives for observation i alone.
     pub fn act_batch(&self, observations: &[Observation]) -> Vec<Keyframe> {
-        let cfg = &self.model.config;
+        let cfg = &self.model.config.model;
         // Each observation's grid and crop on its own rayon task: a server answering several
         // workers would otherwise voxelize their observations one after another.
         let inputs: Vec<(Vec<f32>, Vec<f32>, [f32; 2])> = observations

@@ -1,7 +1,7 @@
 //! `kt bench policy`: the coarse-to-fine search's size per level against dense scoring, and
 //! inference and SGD-step times on the backend the build selects.
 
-use crate::config::KeyframeTransporterConfig;
+use crate::config::TrainingConfig;
 use crate::train::{backend_name, synthetic_sample, Transporter};
 use harness::bench::{peak_resident_bytes, repeat_times, BenchRow};
 
@@ -11,12 +11,13 @@ const TIMED_BY_DEFAULT: usize = 48;
 /// The benchmark's rows and the model's parameter count. `timings` times configs sized for a
 /// GPU too; `progress` hears what is being timed.
 pub fn policy_benchmarks(
-    cfg: &KeyframeTransporterConfig,
+    config: &TrainingConfig,
     timings: bool,
     repeats: usize,
     progress: &mut dyn FnMut(&str),
 ) -> Result<(Vec<BenchRow>, usize), String> {
-    let mut t = Transporter::new(cfg.clone(), 0)?;
+    let mut t = Transporter::new(config.clone(), 0)?;
+    let cfg = &config.model;
     let mut rows = Vec::new();
     let c = cfg.features as f64;
     let mut total_macs = 0.0;
@@ -56,7 +57,7 @@ pub fn policy_benchmarks(
     });
     if cfg.scene_res <= TIMED_BY_DEFAULT || timings {
         let backend = backend_name();
-        let samples: Vec<_> = (0..cfg.batch_size as u64).map(|i| synthetic_sample(&t, i)).collect();
+        let samples: Vec<_> = (0..config.batch_size as u64).map(|i| synthetic_sample(&t, i)).collect();
         progress(&format!("timing inference ({repeats} repeats after a warm-up) on {backend}"));
         t.predict(&samples[0].scene, &samples[0].crop, samples[0].proprio);
         let fwd = repeat_times(repeats, |i| {
@@ -84,7 +85,7 @@ pub fn policy_benchmarks(
             detail: format!("median of {repeats}: {:.1} ms per batch; {backend}", together.median * 1e3),
         });
         rows.push(BenchRow {
-            name: format!("SGD step, batch {}", cfg.batch_size),
+            name: format!("SGD step, batch {}", config.batch_size),
             value: format!("{:.1} ms", step.median * 1e3),
             detail: format!("median of {repeats}; min {:.1} ms; forward, backward, Adam; {backend}", step.min * 1e3),
         });

@@ -1,8 +1,12 @@
-//! The model's sizes, in one `Config` with three presets.
+//! The model's sizes (`KeyframeTransporterConfig`, what a checkpoint's weights depend on) nested
+//! in the training run's config (`TrainingConfig`: loss weights, optimiser, batches), burn's
+//! pattern, with three presets. A config file is the nested form (`{"model": {...}, ...}`) or,
+//! as files written before the split are, one flat object of both sets of keys.
 
 use burn::config::Config;
 
-/// Every size of the Keyframe Transporter. Level 0 is the coarsest.
+/// Every size and switch of the Keyframe Transporter itself: what `KeyframeTransporter::new`
+/// and inference read. Level 0 is the coarsest.
 #[derive(Config, Debug, PartialEq)]
 pub struct KeyframeTransporterConfig {
     /// Coarse-to-fine levels.
@@ -42,18 +46,26 @@ pub struct KeyframeTransporterConfig {
     /// Hidden width of the open / ignore-collision head.
     #[config(default = 256)]
     pub head_hidden: usize,
-    /// Weight of the in-hand mask loss, the squared error summed over the crop's labelled voxels
-    /// (the paper's sum, not a mean).
-    #[config(default = 1.0)]
-    pub mask_weight: f64,
     /// Turn every level's rotation grid so that a finest-level rotation is exactly top-down
     /// (so3_grid::So3Grid::top_down_alignment). Checkpoints from before this key existed were
     /// trained unaligned and are refused.
     #[config(default = true)]
     pub align_top_down: bool,
-    /// Ablation switches.
+    /// The in-hand mask (an ablation switch): off, the query network reads the whole crop, at
+    /// inference too, and training computes no mask labels.
     #[config(default = true)]
     pub use_mask: bool,
+}
+
+/// One training run's config: the model it trains, and how.
+#[derive(Config, Debug, PartialEq)]
+pub struct TrainingConfig {
+    pub model: KeyframeTransporterConfig,
+    /// Weight of the in-hand mask loss, the squared error summed over the crop's labelled voxels
+    /// (the paper's sum, not a mean).
+    #[config(default = 1.0)]
+    pub mask_weight: f64,
+    /// The bi-equivariant augmentation of every batch (an ablation switch).
     #[config(default = true)]
     pub augment: bool,
     /// Learning rate of Adam (the peak, with a schedule).
@@ -81,7 +93,7 @@ impl KeyframeTransporterConfig {
     /// cells), 72 -> 576 rotations (60 then 30 degrees), a 9^3 in-hand crop (37.5 cm), 16
     /// features, U-Net stages of 16 and 32 channels.
     pub fn cpu_small() -> Self {
-        Self::new(2, 24, 9, 0, 16, vec![16, 32]).with_head_hidden(64).with_learning_rate(1e-3)
+        Self::new(2, 24, 9, 0, 16, vec![16, 32]).with_head_hidden(64)
     }
 
     /// Three levels to the paper's 2.1 cm cells and 15 degree rotations, sized for a 2-core
@@ -89,41 +101,7 @@ impl KeyframeTransporterConfig {
     /// rotations (60, 30, 15 degrees), a 17^3 in-hand crop (35 cm), 16 features, U-Net stages
     /// of 8, 16 and 32 channels.
     pub fn cpu_medium() -> Self {
-        Self::new(3, 48, 17, 0, 16, vec![8, 16, 32]).with_head_hidden(64).with_learning_rate(1e-3)
-    }
-
-    /// Each preset's name with its constructor, smallest first: `PRESETS` and `preset` both
-    /// read this one list.
-    const BUILDERS: [(&'static str, fn() -> Self); 3] =
-        [("cpu-small", Self::cpu_small), ("cpu-medium", Self::cpu_medium), ("paper", Self::paper)];
-
-    /// The names [`Self::preset`] knows, smallest first.
-    pub const PRESETS: [&'static str; 3] = {
-        let mut names = [""; 3];
-        let mut i = 0;
-        while i < names.len() {
-            names[i] = Self::BUILDERS[i].0;
-            i += 1;
-        }
-        names
-    };
-
-    pub fn preset(name: &str) -> Option<Self> {
-        Self::BUILDERS.iter().find(|(n, _)| *n == name).map(|(_, build)| build())
-    }
-
-    /// The learning rate of the step with index `step` (0 for the first) of a run of `total`
-    /// steps: linear warm-up over `warmup_steps`, then constant or a half-cosine decay that
-    /// would reach 0 one step past the last.
-    pub fn learning_rate_at(&self, step: usize, total: usize) -> f64 {
-        let warm = if step < self.warmup_steps { (step + 1) as f64 / self.warmup_steps as f64 } else { 1.0 };
-        let decay = if self.cosine_decay && total > self.warmup_steps {
-            let progress = step.saturating_sub(self.warmup_steps) as f64 / (total - self.warmup_steps) as f64;
-            0.5 * (1.0 + (std::f64::consts::PI * progress.min(1.0)).cos())
-        } else {
-            1.0
-        };
-        self.learning_rate * warm * decay
+        Self::new(3, 48, 17, 0, 16, vec![8, 16, 32]).with_head_hidden(64)
     }
 
     /// Translation cells per side at `level`.
@@ -145,25 +123,10 @@ impl KeyframeTransporterConfig {
         self.workspace / self.translation_res(level) as f64
     }
 
-    /// Checks every size and rate before anything is allocated for them; the error names the
-    /// key. The bounds keep a config inside what one machine can hold: the paper's config is
-    /// 96 cells, a 33 crop and 36,864 finest rotations, and each bound leaves room above it.
+    /// Checks every size before anything is allocated for it; the error names the key. The
+    /// bounds keep a model inside what one machine can hold: the paper's is 96 cells, a 33 crop
+    /// and 36,864 finest rotations, and each bound leaves room above it.
     pub fn validate(&self) -> Result<(), String> {
-        let within = |key: &str, v: usize, lo: usize, hi: usize| {
-            if (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(format!("{key} is {v}; it must be between {lo} and {hi}"))
-            }
-        };
-        let finite = |key: &str, v: f64, lo: f64, hi: f64, open_low: bool| {
-            if v.is_finite() && (if open_low { v > lo } else { v >= lo }) && v <= hi {
-                Ok(())
-            } else {
-                let bracket = if open_low { "(" } else { "[" };
-                Err(format!("{key} is {v}; it must be a number in {bracket}{lo}, {hi}]"))
-            }
-        };
         within("levels", self.levels, 1, MAX_LEVELS)?;
         within("unet_channels (stages)", self.unet_channels.len(), 1, 6)?;
         for (i, &c) in self.unet_channels.iter().enumerate() {
@@ -209,78 +172,247 @@ impl KeyframeTransporterConfig {
             ));
         }
         within("head_hidden", self.head_hidden, 1, 65536)?;
+        finite("workspace", self.workspace, 0.0, 100.0, true)?;
+        Ok(())
+    }
+}
+
+impl TrainingConfig {
+    /// [`KeyframeTransporterConfig::paper`], trained at Adam's 1e-4 in batches of 4.
+    pub fn paper() -> Self {
+        Self::new(KeyframeTransporterConfig::paper())
+    }
+
+    /// [`KeyframeTransporterConfig::cpu_small`] at learning rate 1e-3.
+    pub fn cpu_small() -> Self {
+        Self::new(KeyframeTransporterConfig::cpu_small()).with_learning_rate(1e-3)
+    }
+
+    /// [`KeyframeTransporterConfig::cpu_medium`] at learning rate 1e-3.
+    pub fn cpu_medium() -> Self {
+        Self::new(KeyframeTransporterConfig::cpu_medium()).with_learning_rate(1e-3)
+    }
+
+    /// Each preset's name with its constructor, smallest first: `PRESETS` and `preset` both
+    /// read this one list.
+    const BUILDERS: [(&'static str, fn() -> Self); 3] =
+        [("cpu-small", Self::cpu_small), ("cpu-medium", Self::cpu_medium), ("paper", Self::paper)];
+
+    /// The names [`Self::preset`] knows, smallest first.
+    pub const PRESETS: [&'static str; 3] = {
+        let mut names = [""; 3];
+        let mut i = 0;
+        while i < names.len() {
+            names[i] = Self::BUILDERS[i].0;
+            i += 1;
+        }
+        names
+    };
+
+    pub fn preset(name: &str) -> Option<Self> {
+        Self::BUILDERS.iter().find(|(n, _)| *n == name).map(|(_, build)| build())
+    }
+
+    /// The learning rate of the step with index `step` (0 for the first) of a run of `total`
+    /// steps: linear warm-up over `warmup_steps`, then constant or a half-cosine decay that
+    /// would reach 0 one step past the last.
+    pub fn learning_rate_at(&self, step: usize, total: usize) -> f64 {
+        let warm = if step < self.warmup_steps { (step + 1) as f64 / self.warmup_steps as f64 } else { 1.0 };
+        let decay = if self.cosine_decay && total > self.warmup_steps {
+            let progress = step.saturating_sub(self.warmup_steps) as f64 / (total - self.warmup_steps) as f64;
+            0.5 * (1.0 + (std::f64::consts::PI * progress.min(1.0)).cos())
+        } else {
+            1.0
+        };
+        self.learning_rate * warm * decay
+    }
+
+    /// The model's sizes ([`KeyframeTransporterConfig::validate`]), then the training keys.
+    pub fn validate(&self) -> Result<(), String> {
+        self.model.validate()?;
         within("batch_size", self.batch_size, 1, 4096)?;
         within("warmup_steps", self.warmup_steps, 0, 10_000_000)?;
-        finite("workspace", self.workspace, 0.0, 100.0, true)?;
         finite("mask_weight", self.mask_weight, 0.0, 1e6, false)?;
         finite("learning_rate", self.learning_rate, 0.0, 1.0, true)?;
         Ok(())
     }
 
-    /// Reads a config JSON file: unknown keys, a value of the wrong type, and values out of
-    /// range are refused with the file and the key named.
+    /// Reads a config JSON file, nested (`{"model": {...}, "learning_rate": ...}`, as
+    /// `kt train` writes it) or flat (every key at the top, as files from before the split);
+    /// a key with a default may be left out. Unknown keys, a key given twice, a model key
+    /// outside `"model"` in a nested file, a value of the wrong type, and values out of range
+    /// are refused with the file and the key named.
     pub fn from_json_file(path: &std::path::Path) -> Result<Self, String> {
         let at = |what: String| format!("{}: {what}", path.display());
         let bytes = harness::files::read_limited(path, 1 << 20).map_err(|e| at(format!("cannot read: {e}")))?;
         let value: serde_json::Value =
             serde_json::from_slice(&bytes).map_err(|e| at(format!("not valid JSON: {e}")))?;
-        let object = value.as_object().ok_or_else(|| at("expected a JSON object of config keys".into()))?;
         // serde_json keeps the last of two equal keys; a file that sets one twice is refused.
-        if let Ok(TopKeys(keys)) = serde_json::from_slice::<TopKeys>(&bytes) {
-            if let Some(k) = keys.iter().enumerate().find_map(|(i, k)| keys[..i].contains(k).then_some(k)) {
-                return Err(at(format!("key \"{k}\" is given twice")));
-            }
+        if let Ok(FirstRepeat(Some(k))) = serde_json::from_slice::<FirstRepeat>(&bytes) {
+            return Err(at(format!("key \"{k}\" is given twice")));
         }
-        for (key, v) in object {
-            let Some((_, kind)) = KEYS.iter().find(|(k, _)| k == key) else {
-                let known: Vec<&str> = KEYS.iter().map(|(k, _)| *k).collect();
-                return Err(at(format!("unknown key \"{key}\" (known keys: {})", known.join(", "))));
-            };
-            let ok = match kind {
-                Kind::Count => v.as_u64().is_some(),
-                Kind::Number => v.as_f64().is_some(),
-                Kind::Flag => v.is_boolean(),
-                Kind::Counts => v.as_array().is_some_and(|a| a.iter().all(|x| x.as_u64().is_some())),
-            };
-            if !ok {
-                return Err(at(format!("key \"{key}\" is {v}; it must be {}", kind.says())));
+        Self::from_json(value).map_err(at)
+    }
+
+    /// [`Self::from_json_file`] of a parsed value.
+    pub fn from_json(value: serde_json::Value) -> Result<Self, String> {
+        let serde_json::Value::Object(mut top) = value else {
+            return Err("expected a JSON object of config keys".into());
+        };
+        let mut model = match top.remove("model") {
+            Some(serde_json::Value::Object(model)) => {
+                if let Some(k) = top.keys().find(|k| MODEL_KEYS.iter().any(|(m, _)| m == k)) {
+                    return Err(format!("key \"{k}\" is a model key: in a file with \"model\" it belongs inside it"));
+                }
+                if let Some(k) = top.keys().find(|k| !TRAINING_KEYS.iter().any(|(t, _)| t == k)) {
+                    return Err(unknown_key(k, "", std::iter::once("model").chain(names(&TRAINING_KEYS))));
+                }
+                check_keys(&model, &MODEL_KEYS, "model.")?;
+                model
             }
-            if key == "rotation_recursion" && v.as_u64().is_some_and(|r| r > MAX_ROTATION_RECURSION as u64) {
-                return Err(at(format!("key \"{key}\" is {v}; it must be at most {MAX_ROTATION_RECURSION}")));
+            Some(other) => return Err(format!("key \"model\" is {other}; it must be an object of the model's keys")),
+            None => {
+                // The flat form: the model's keys are taken out of the top level.
+                let mut model = serde_json::Map::new();
+                for (k, _) in MODEL_KEYS {
+                    if let Some(v) = top.remove(k) {
+                        model.insert(k.to_string(), v);
+                    }
+                }
+                if let Some(k) = top.keys().find(|k| !TRAINING_KEYS.iter().any(|(t, _)| t == k)) {
+                    return Err(unknown_key(k, "", names(&MODEL_KEYS).chain(names(&TRAINING_KEYS))));
+                }
+                check_keys(&model, &MODEL_KEYS, "")?;
+                model
             }
+        };
+        check_keys(&top, &TRAINING_KEYS, "")?;
+        // burn's Config reads every field from the file; a key left out takes its default.
+        let defaults = serde_json::to_value(Self::new(KeyframeTransporterConfig::new(1, 1, 1, 0, 1, vec![1])))
+            .expect("a config serializes");
+        for (k, v) in defaults["model"].as_object().expect("the model's keys") {
+            model.entry(k.clone()).or_insert_with(|| v.clone());
         }
-        for (key, _) in KEYS.iter().filter(|(k, _)| REQUIRED.contains(k)) {
-            if !object.contains_key(*key) {
-                return Err(at(format!("missing key \"{key}\"")));
-            }
+        for (k, v) in defaults.as_object().expect("the training keys").iter().filter(|(k, _)| *k != "model") {
+            top.entry(k.clone()).or_insert_with(|| v.clone());
         }
-        let config: Self = serde_json::from_value(value).map_err(|e| at(e.to_string()))?;
-        config.validate().map_err(at)?;
+        top.insert("model".into(), serde_json::Value::Object(model));
+        let config: Self = serde_json::from_value(serde_json::Value::Object(top)).map_err(|e| e.to_string())?;
+        config.validate()?;
         Ok(config)
     }
 }
 
-/// The keys of a JSON object in file order, duplicates kept.
-struct TopKeys(Vec<String>);
+fn within(key: &str, v: usize, lo: usize, hi: usize) -> Result<(), String> {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(format!("{key} is {v}; it must be between {lo} and {hi}"))
+    }
+}
 
-impl<'de> serde::Deserialize<'de> for TopKeys {
+fn finite(key: &str, v: f64, lo: f64, hi: f64, open_low: bool) -> Result<(), String> {
+    if v.is_finite() && (if open_low { v > lo } else { v >= lo }) && v <= hi {
+        Ok(())
+    } else {
+        let bracket = if open_low { "(" } else { "[" };
+        Err(format!("{key} is {v}; it must be a number in {bracket}{lo}, {hi}]"))
+    }
+}
+
+/// An unknown key's error, listing the keys that may stand where it does.
+fn unknown_key<'a>(key: &str, prefix: &str, known: impl Iterator<Item = &'a str>) -> String {
+    let known: Vec<String> = known.map(|k| format!("{prefix}{k}")).collect();
+    format!("unknown key \"{prefix}{key}\" (known keys: {})", known.join(", "))
+}
+
+fn names<'a>(keys: &'a [(&'a str, Kind)]) -> impl Iterator<Item = &'a str> {
+    keys.iter().map(|(k, _)| *k)
+}
+
+/// Every key of `object` is one of `keys` with a value of its type, and the required ones
+/// are there; an error names the key as `prefix` + key (its path in a nested file).
+fn check_keys(
+    object: &serde_json::Map<String, serde_json::Value>,
+    keys: &[(&str, Kind)],
+    prefix: &str,
+) -> Result<(), String> {
+    for (key, v) in object {
+        let Some((_, kind)) = keys.iter().find(|(k, _)| k == key) else {
+            return Err(unknown_key(key, prefix, names(keys)));
+        };
+        let ok = match kind {
+            Kind::Count => v.as_u64().is_some(),
+            Kind::Number => v.as_f64().is_some(),
+            Kind::Flag => v.is_boolean(),
+            Kind::Counts => v.as_array().is_some_and(|a| a.iter().all(|x| x.as_u64().is_some())),
+        };
+        if !ok {
+            return Err(format!("key \"{prefix}{key}\" is {v}; it must be {}", kind.says()));
+        }
+        if key == "rotation_recursion" && v.as_u64().is_some_and(|r| r > MAX_ROTATION_RECURSION as u64) {
+            return Err(format!("key \"{prefix}{key}\" is {v}; it must be at most {MAX_ROTATION_RECURSION}"));
+        }
+    }
+    for key in REQUIRED.iter().filter(|k| keys.iter().any(|(m, _)| m == *k)) {
+        if !object.contains_key(*key) {
+            return Err(format!("missing key \"{prefix}{key}\""));
+        }
+    }
+    Ok(())
+}
+
+/// The first key that some JSON object in a document (at any depth) gives twice, as its path
+/// (`model.levels`).
+struct FirstRepeat(Option<String>);
+
+impl<'de> serde::Deserialize<'de> for FirstRepeat {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct Keys;
-        impl<'de> serde::de::Visitor<'de> for Keys {
-            type Value = TopKeys;
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = FirstRepeat;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a JSON object")
+                f.write_str("any JSON value")
             }
-            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<TopKeys, A::Error> {
-                let mut keys = Vec::new();
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<FirstRepeat, A::Error> {
+                let mut keys: Vec<String> = Vec::new();
+                let mut first = None;
                 while let Some(k) = map.next_key::<String>()? {
-                    map.next_value::<serde::de::IgnoredAny>()?;
+                    let FirstRepeat(inner) = map.next_value::<FirstRepeat>()?;
+                    if first.is_none() {
+                        first = if keys.contains(&k) { Some(k.clone()) } else { inner.map(|i| format!("{k}.{i}")) };
+                    }
                     keys.push(k);
                 }
-                Ok(TopKeys(keys))
+                Ok(FirstRepeat(first))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<FirstRepeat, A::Error> {
+                let mut first = None;
+                while let Some(FirstRepeat(inner)) = seq.next_element::<FirstRepeat>()? {
+                    first = first.or(inner);
+                }
+                Ok(FirstRepeat(first))
+            }
+            fn visit_bool<E>(self, _: bool) -> Result<FirstRepeat, E> {
+                Ok(FirstRepeat(None))
+            }
+            fn visit_i64<E>(self, _: i64) -> Result<FirstRepeat, E> {
+                Ok(FirstRepeat(None))
+            }
+            fn visit_u64<E>(self, _: u64) -> Result<FirstRepeat, E> {
+                Ok(FirstRepeat(None))
+            }
+            fn visit_f64<E>(self, _: f64) -> Result<FirstRepeat, E> {
+                Ok(FirstRepeat(None))
+            }
+            fn visit_str<E>(self, _: &str) -> Result<FirstRepeat, E> {
+                Ok(FirstRepeat(None))
+            }
+            fn visit_unit<E>(self) -> Result<FirstRepeat, E> {
+                Ok(FirstRepeat(None))
             }
         }
-        d.deserialize_map(Keys)
+        d.deserialize_any(Visit)
     }
 }
 
@@ -317,8 +449,8 @@ impl Kind {
     }
 }
 
-/// Every key of the config file, and the type of its value.
-const KEYS: [(&str, Kind); 19] = [
+/// Every key of the model's config, and the type of its value.
+const MODEL_KEYS: [(&str, Kind); 13] = [
     ("levels", Kind::Count),
     ("scene_res", Kind::Count),
     ("workspace", Kind::Number),
@@ -330,9 +462,13 @@ const KEYS: [(&str, Kind); 19] = [
     ("proprio", Kind::Flag),
     ("align_key_cells", Kind::Flag),
     ("head_hidden", Kind::Count),
-    ("mask_weight", Kind::Number),
     ("align_top_down", Kind::Flag),
     ("use_mask", Kind::Flag),
+];
+
+/// Every key of the training config besides `model`, and the type of its value.
+const TRAINING_KEYS: [(&str, Kind); 6] = [
+    ("mask_weight", Kind::Number),
     ("augment", Kind::Flag),
     ("learning_rate", Kind::Number),
     ("warmup_steps", Kind::Count),
@@ -340,7 +476,7 @@ const KEYS: [(&str, Kind); 19] = [
     ("batch_size", Kind::Count),
 ];
 
-/// Keys without a default.
+/// Keys without a default (all the model's).
 const REQUIRED: [&str; 6] = ["levels", "scene_res", "crop_res", "rotation_recursion", "features", "unet_channels"];
 
 #[cfg(test)]
@@ -349,7 +485,7 @@ mod tests {
 
     #[test]
     fn the_learning_rate_warms_up_then_decays_along_a_half_cosine() {
-        let c = KeyframeTransporterConfig::cpu_small().with_learning_rate(1.0);
+        let c = TrainingConfig::cpu_small().with_learning_rate(1.0);
         // Off by default: the same rate at every step.
         assert!((0..10).all(|s| c.learning_rate_at(s, 10) == 1.0));
         let w = c.clone().with_warmup_steps(4);

@@ -130,7 +130,7 @@ pub fn load_demo_samples(
 /// A training sample from a recorded keyframe transition, or `None` if the keyframe pose
 /// lies outside the scene bounds.
 pub fn from_demo(t: &Transporter, s: &Sample) -> Option<TrainSample> {
-    let cfg = &t.config;
+    let cfg = &t.config.model;
     let scene = scene_grid(&s.observation, cfg.scene_res);
     let next = scene_grid(&s.next_observation, cfg.scene_res);
     let crop = crop_at(cfg, &scene, &s.observation.tcp);

@@ -66,7 +66,7 @@ pub fn fit_validated(
     if samples.is_empty() {
         return Err("no training samples".into());
     }
-    let mut curves = Curves::open(out, t.config.levels, t.step)?;
+    let mut curves = Curves::open(out, t.config.model.levels, t.step)?;
     let mut last = None;
     while t.step < total_steps {
         let batch = batch_for_step(t, samples, t.step);

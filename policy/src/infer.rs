@@ -1,7 +1,7 @@
 //! The trained model for evaluation: weights on the plain backend (no autodiff graph), no
 //! optimiser state, batched coarse-to-fine inference.
 
-use crate::config::KeyframeTransporterConfig;
+use crate::config::{KeyframeTransporterConfig, TrainingConfig};
 use crate::model::{Choice, Geometry, KeyframeTransporter};
 use crate::train::{choice_pose, compute_device, predict_batch_with, read_checkpoint, CheckpointError, Prediction};
 use burn::module::Module;
@@ -13,7 +13,8 @@ use std::path::Path;
 /// Adam's two moment estimates per parameter and the autodiff wrapper around every tensor, so
 /// each worker of a pool loads only the weights.
 pub struct InferenceModel {
-    pub config: KeyframeTransporterConfig,
+    /// The checkpoint's config: the model's (`config.model`) and how it was trained.
+    pub config: TrainingConfig,
     pub geometry: Geometry,
     pub model: KeyframeTransporter,
     /// The task whose demos trained it, from the checkpoint's run state.
@@ -31,7 +32,7 @@ impl InferenceModel {
     pub fn load(dir: &Path, expected: Option<&KeyframeTransporterConfig>) -> Result<Self, CheckpointError> {
         let device = compute_device();
         let (config, model, state) = read_checkpoint(dir, expected, &device)?;
-        let geometry = Geometry::new(&config);
+        let geometry = Geometry::new(&config.model);
         Ok(Self { config, geometry, model, task: state.task, step: state.step, device })
     }
 
@@ -39,7 +40,7 @@ impl InferenceModel {
     pub fn of(t: &crate::Transporter) -> Self {
         Self {
             config: t.config.clone(),
-            geometry: Geometry::new(&t.config),
+            geometry: Geometry::new(&t.config.model),
             model: t.model.valid(),
             task: t.task.clone(),
             step: t.step,

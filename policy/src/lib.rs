@@ -21,7 +21,7 @@ pub mod strided;
 pub mod train;
 
 pub use act::TransporterPolicy;
-pub use config::KeyframeTransporterConfig;
+pub use config::{KeyframeTransporterConfig, TrainingConfig};
 pub use infer::InferenceModel;
 pub use model::{Choice, Geometry, KeyframeTransporter, Label};
 pub use serve::{InferenceServer, ServedPolicy};

@@ -1,6 +1,6 @@
 //! Training and inference: the loss, Adam steps, checkpoints, and synthetic problems.
 
-use crate::config::KeyframeTransporterConfig;
+use crate::config::{KeyframeTransporterConfig, TrainingConfig};
 use crate::model::{Choice, Geometry, KeyframeTransporter, Label, Output};
 use crate::sampling::inhand_crop;
 use crate::so3_grid::Quat;
@@ -69,7 +69,7 @@ impl std::error::Error for CheckpointError {}
 
 /// The model with everything needed to train it and run it.
 pub struct Transporter {
-    pub config: KeyframeTransporterConfig,
+    pub config: TrainingConfig,
     pub geometry: Geometry,
     pub model: KeyframeTransporter,
     pub optimizer: ModuleOptimizer,
@@ -135,11 +135,11 @@ fn seeded_model(config: &KeyframeTransporterConfig, device: &Device, seed: u64) 
 
 impl Transporter {
     /// A fresh model on [`compute_device`] with autodiff, weights drawn from `seed`.
-    pub fn new(config: KeyframeTransporterConfig, seed: u64) -> Result<Self, String> {
+    pub fn new(config: TrainingConfig, seed: u64) -> Result<Self, String> {
         config.validate()?;
         let device = compute_device().autodiff();
-        let model = seeded_model(&config, &device, seed);
-        let geometry = Geometry::new(&config);
+        let model = seeded_model(&config.model, &device, seed);
+        let geometry = Geometry::new(&config.model);
         Ok(Self { optimizer: AdamConfig::new().init(), config, geometry, model, step: 0, seed, task: None, device })
     }
 
@@ -147,7 +147,7 @@ impl Transporter {
     /// open and collide heads chose their labels; the U-Nets run once for the whole batch.
     fn batch_losses(&self, batch: &[TrainSample]) -> Vec<(Tensor<1>, Vec<Choice>, bool, bool)> {
         let (scenes, crops) =
-            batch_inputs(&self.config, batch.iter().map(|s| (&s.scene[..], &s.crop[..])), &self.device);
+            batch_inputs(&self.config.model, batch.iter().map(|s| (&s.scene[..], &s.crop[..])), &self.device);
         let proprio: Vec<[f32; 2]> = batch.iter().map(|s| s.proprio).collect();
         let labels: Vec<Label> = batch.iter().map(|s| s.label.clone()).collect();
         let outputs = self.model.forward_batch(&self.geometry, scenes, crops, &proprio, Some(&labels));
@@ -194,7 +194,7 @@ impl Transporter {
     /// teacher-forced choice equal to the label, and within one cell of it on every axis with
     /// a rotation within one grid spacing of the label's.
     pub fn evaluate(&self, samples: &[TrainSample]) -> HeldOut {
-        let levels = self.config.levels;
+        let levels = self.config.model.levels;
         let mut e = HeldOut {
             samples: samples.len(),
             level_exact: vec![0.0; levels],
@@ -232,7 +232,7 @@ impl Transporter {
     /// and the action's inverse side by g2 (a -> g1 a g2^-1), resampled until the new action is
     /// inside the workspace; `s` itself if no draw lands inside in 100 tries.
     pub fn augment(&self, s: &TrainSample, origin: [f64; 3], rng: &mut impl Rng) -> TrainSample {
-        let cfg = &self.config;
+        let cfg = &self.config.model;
         let c = cfg.in_channels;
         for _ in 0..100 {
             let g1 = crate::augment::sample_g1(rng, s.action.translation);
@@ -276,7 +276,7 @@ impl Transporter {
     /// One Adam step on `batch` at `learning_rate` (a schedule's value for this step).
     pub fn train_step_at(&mut self, batch: &[TrainSample], learning_rate: f64) -> StepStats {
         let mut total: Option<Tensor<1>> = None;
-        let mut level_hits = vec![0usize; self.config.levels];
+        let mut level_hits = vec![0usize; self.config.model.levels];
         let (mut open_hits, mut collide_hits) = (0, 0);
         for (s, (loss, chosen, o, c)) in batch.iter().zip(self.batch_losses(batch)) {
             total = Some(match total {
@@ -337,9 +337,9 @@ impl Transporter {
         let quat: Quat = [q.x, q.y, q.z, q.w];
         let dot = |r: &Quat| (r[0] * quat[0] + r[1] * quat[1] + r[2] * quat[2] + r[3] * quat[3]).abs();
         let mut levels: Vec<Choice> = Vec::new();
-        for l in 0..self.config.levels {
-            let t = self.config.translation_res(l);
-            let cell = self.config.cell(l);
+        for l in 0..self.config.model.levels {
+            let t = self.config.model.translation_res(l);
+            let cell = self.config.model.cell(l);
             let mut c = [0usize; 3];
             for a in 0..3 {
                 let f = (pose.translation[a] - workspace_min[a]) / cell;
@@ -407,7 +407,7 @@ impl Transporter {
             .init()
             .load(dir.join("optimizer.bpk"))
             .map_err(|e| CheckpointError(format!("{}: optimizer.bpk: {e}", dir.display())))?;
-        let geometry = Geometry::new(&config);
+        let geometry = Geometry::new(&config.model);
         Ok(Self { config, geometry, model, optimizer, step: state.step, seed: state.seed, task: state.task, device })
     }
 
@@ -491,7 +491,7 @@ pub(crate) fn read_checkpoint(
     dir: &Path,
     expected: Option<&KeyframeTransporterConfig>,
     device: &Device,
-) -> Result<(KeyframeTransporterConfig, KeyframeTransporter, RunState), CheckpointError> {
+) -> Result<(TrainingConfig, KeyframeTransporter, RunState), CheckpointError> {
     let bad = |what: String| CheckpointError(format!("{}: {what}", dir.display()));
     if !dir.join("config.json").is_file() {
         return Err(bad("no config.json: not a checkpoint folder".into()));
@@ -503,6 +503,8 @@ pub(crate) fn read_checkpoint(
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok())
         .unwrap_or_default();
+    // The model's keys sit under "model" since the config split, at the top before it.
+    let raw = raw.get("model").filter(|m| m.is_object()).cloned().unwrap_or(raw);
     if raw.is_object() && raw.get("align_top_down").is_none() {
         return Err(bad("config.json has no \"align_top_down\": the checkpoint predates the aligned rotation grid (and the label fixes of the same release); train it again".into()));
     }
@@ -512,9 +514,8 @@ pub(crate) fn read_checkpoint(
     if raw.is_object() && raw.get("proprio").is_none() {
         return Err(bad("config.json has no \"proprio\": the checkpoint predates the current inputs (gripper state and time, offsets in the gripper frame, cell-centred key grid); train it again".into()));
     }
-    let config = KeyframeTransporterConfig::from_json_file(&dir.join("config.json")).map_err(bad)?;
-    config.validate().map_err(|e| bad(format!("config.json: {e}")))?;
-    let model = seeded_model(&config, device, 0);
+    let config = TrainingConfig::from_json_file(&dir.join("config.json")).map_err(bad)?;
+    let model = seeded_model(&config.model, device, 0);
     if let Some(want) = expected {
         let wanted = param_shapes(&seeded_model(want, device, 0));
         let found = param_shapes(&model);
@@ -628,7 +629,7 @@ pub fn param_shapes(model: &KeyframeTransporter) -> Vec<(String, Vec<usize>)> {
 /// crop cut out of that scene at a pose on the finest grid, so the crop fits the scene exactly
 /// at the labelled pose.
 pub fn synthetic_sample(t: &Transporter, seed: u64) -> TrainSample {
-    let cfg = &t.config;
+    let cfg = &t.config.model;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let res = cfg.scene_res;
     let w = cfg.workspace as f32;

@@ -8,7 +8,7 @@ use harness::render::Renderer;
 use harness::voxel::{VoxelGrid, CH_OCCUPANCY, CH_OFFSET, SCENE_MAX, SCENE_MIN};
 use policy::data::{crop_at, input_channels, mask_labels};
 use policy::sampling::inhand_crop;
-use policy::{KeyframeTransporterConfig, Transporter};
+use policy::{KeyframeTransporterConfig, TrainingConfig, Transporter};
 use rand::SeedableRng;
 
 fn tiny() -> KeyframeTransporterConfig {
@@ -21,8 +21,8 @@ fn with_nothing_held_the_in_hand_crop_shows_the_gripper_alone() {
     let mut renderer = Renderer::new(128, 128, 4).expect("a wgpu adapter (mesa-vulkan-drivers)");
     let images = renderer.render(&world, &rlbench_cameras(128, 128)).unwrap();
     let cloud = PointCloud::fuse(&images);
-    for name in KeyframeTransporterConfig::PRESETS {
-        let config = KeyframeTransporterConfig::preset(name).unwrap();
+    for name in TrainingConfig::PRESETS {
+        let config = TrainingConfig::preset(name).unwrap().model;
         let grid = VoxelGrid::from_points(&cloud, config.scene_res, SCENE_MIN, SCENE_MAX);
         crop_shows_the_gripper_alone(name, &config, &grid, &world.tcp_pose());
     }
@@ -67,7 +67,7 @@ fn normalized_dot(a: &[f32], b: &[f32]) -> f64 {
 fn augmentation_keeps_the_crop_matching_the_scene_at_the_moved_action() {
     use rand::Rng;
     let config = KeyframeTransporterConfig::new(1, 32, 9, 1, 8, vec![8]);
-    let t = Transporter::new(config.clone(), 0).unwrap();
+    let t = Transporter::new(TrainingConfig::new(config.clone()), 0).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let cell = config.cell(0);
     let res = config.scene_res;

@@ -8,13 +8,22 @@ use policy::model::{correlate_dense, correlate_window, rotate_kernels, WINDOW};
 use policy::sampling::rotation_table;
 use policy::so3_grid::{angle_between, quat_conj, quat_mul, So3Grid};
 use policy::train::{compute_device, StepStats, TrainSample};
-use policy::{synthetic_sample, KeyframeTransporterConfig, Transporter};
+use policy::{synthetic_sample, KeyframeTransporterConfig, TrainingConfig, Transporter};
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
 /// Small enough to train in seconds: 2 levels, 8^3 -> 16^3 cells, 72 -> 576 rotations,
 /// a 5^3 crop, 8 features.
-fn tiny() -> KeyframeTransporterConfig {
-    KeyframeTransporterConfig::new(2, 16, 5, 0, 8, vec![8, 16]).with_head_hidden(32).with_learning_rate(3e-3)
+fn tiny_model() -> KeyframeTransporterConfig {
+    KeyframeTransporterConfig::new(2, 16, 5, 0, 8, vec![8, 16]).with_head_hidden(32)
+}
+
+/// `model` trained at the tests' learning rate.
+fn training(model: KeyframeTransporterConfig) -> TrainingConfig {
+    TrainingConfig::new(model).with_learning_rate(3e-3)
+}
+
+fn tiny() -> TrainingConfig {
+    training(tiny_model())
 }
 
 fn t4(data: &[f32], c: usize, n: usize, device: &Device) -> Tensor<4> {
@@ -79,7 +88,7 @@ fn shift_x(scene: &[f32], channels: usize, n: usize, shift: i64) -> Vec<f32> {
 fn shifting_the_scene_by_whole_coarse_cells_shifts_the_level_0_argmax() {
     let guard = trained();
     let (t, samples, _) = &*guard;
-    let cfg = &t.config;
+    let cfg = &t.config.model;
     let n = cfg.scene_res;
     // 2 coarse cells = 4 scene cells: a multiple of the U-Net's total stride.
     let shift = 4usize;
@@ -152,7 +161,7 @@ fn max_diff(a: &[f32], b: &[f32]) -> f32 {
 #[test]
 fn a_batched_pass_gives_each_sample_what_it_gets_alone() {
     let t = Transporter::new(tiny(), 6).unwrap();
-    let cfg = t.config.clone();
+    let cfg = t.config.model.clone();
     let (c, s, q) = (cfg.in_channels, cfg.scene_res, cfg.crop_res);
     let mut samples: Vec<TrainSample> = (0..3).map(|i| synthetic_sample(&t, 300 + i)).collect();
     // Different gripper states and times, so the proprio gains differ within the batch too.
@@ -244,7 +253,7 @@ fn window_scores_equal_dense_scores_at_every_border_of_the_grid() {
 #[test]
 fn coarse_to_fine_matches_dense_scoring_over_the_final_candidates() {
     let t = Transporter::new(tiny(), 2).unwrap();
-    let cfg = t.config.clone();
+    let cfg = t.config.model.clone();
     let model = t.model.valid();
     let device = t.device.clone().without_autodiff();
     for seed in 0..4 {
@@ -305,10 +314,10 @@ fn checkpoints_round_trip_and_refuse_other_configs() {
     let samples: Vec<_> = (0..2).map(|i| synthetic_sample(&t, 200 + i)).collect();
     t.train_step(&samples);
     t.save(&dir).unwrap();
-    let back = Transporter::load(&dir, Some(&tiny())).unwrap();
+    let back = Transporter::load(&dir, Some(&tiny_model())).unwrap();
     assert_eq!(back.step, 1);
     let device = t.device.clone().without_autodiff();
-    let cfg = t.config.clone();
+    let cfg = t.config.model.clone();
     let logits = |tr: &Transporter| -> Vec<f32> {
         let out = tr.model.valid().forward(
             &tr.geometry,
@@ -320,7 +329,7 @@ fn checkpoints_round_trip_and_refuse_other_configs() {
         out.levels[0].log_probs.clone().into_data().try_into_vec().unwrap()
     };
     assert_eq!(logits(&t), logits(&back));
-    let other = KeyframeTransporterConfig { features: 12, ..tiny() };
+    let other = KeyframeTransporterConfig { features: 12, ..tiny_model() };
     let err = Transporter::load(&dir, Some(&other)).err().unwrap().to_string();
     assert!(err.contains(&dir.display().to_string()) && err.contains("12") && err.contains("8"), "{err}");
     assert!(err.contains("in the checkpoint") && err.contains("in the requested config"), "{err}");
@@ -336,7 +345,7 @@ fn an_inference_model_loads_only_the_weights_and_chooses_what_its_trainer_choose
     t.train_step(&samples);
     t.task = Some("open_drawer".into());
     t.save(&dir).unwrap();
-    let lean = policy::InferenceModel::load(&dir, Some(&tiny())).unwrap();
+    let lean = policy::InferenceModel::load(&dir, Some(&tiny_model())).unwrap();
     assert_eq!((lean.step, lean.task.as_deref()), (1, Some("open_drawer")));
     assert_eq!(policy::train::param_shapes(&lean.model), shapes_of(&t));
     let inputs: Vec<(&[f32], &[f32], [f32; 2])> =
@@ -348,7 +357,7 @@ fn an_inference_model_loads_only_the_weights_and_chooses_what_its_trainer_choose
     assert_eq!(policy::InferenceModel::of(&t).predict_batch(&inputs), t.predict_batch(&inputs));
     // A checkpoint of another config, and a damaged optimiser state (which inference does not
     // read, but a damaged checkpoint is refused whichever way it is read).
-    let other = KeyframeTransporterConfig { features: 12, ..tiny() };
+    let other = KeyframeTransporterConfig { features: 12, ..tiny_model() };
     let err = policy::InferenceModel::load(&dir, Some(&other)).err().unwrap().to_string();
     assert!(err.contains("in the checkpoint") && err.contains("12"), "{err}");
     let opt = dir.join("optimizer.bpk");
@@ -393,7 +402,7 @@ fn labels_of_any_pose_are_among_their_parents_candidates() {
 /// point at the same border cells as the label.
 fn border_labels(t: &Transporter) -> Vec<policy::model::Label> {
     use policy::model::{Choice, Label};
-    let (t0, t1) = (t.config.translation_res(0), t.config.translation_res(1));
+    let (t0, t1) = (t.config.model.translation_res(0), t.config.model.translation_res(1));
     let last_rotation = t.geometry.grids[0].len() - 1;
     let mut labels = Vec::new();
     for (c0, c1) in [([0, 0, 0], [0, 0, 0]), ([t0 - 1; 3], [t1 - 1; 3]), ([0, t0 - 1, 0], [1, t1 - 2, 0])] {
@@ -427,10 +436,10 @@ fn every_unmasked_candidate_is_found_at_its_own_index() {
     let t = Transporter::new(tiny(), 3).unwrap();
     let base = synthetic_sample(&t, 22);
     let device = compute_device();
-    let c = t.config.in_channels;
+    let c = t.config.model.in_channels;
     for label in border_labels(&t) {
-        let scene = t4(&base.scene, c, t.config.scene_res, &device);
-        let crop = t4(&base.crop, c, t.config.crop_res, &device);
+        let scene = t4(&base.scene, c, t.config.model.scene_res, &device);
+        let crop = t4(&base.crop, c, t.config.model.crop_res, &device);
         let out = t.model.valid().forward(&t.geometry, scene, crop, base.proprio, Some(&label));
         for (l, scores) in out.levels.iter().enumerate() {
             let log_probs: Vec<f32> = scores.log_probs.clone().into_data().convert::<f32>().try_to_vec().unwrap();
@@ -461,7 +470,7 @@ fn the_key_network_downsamples_cell_centred_and_the_query_network_tool_centred()
     };
     assert_eq!(kernel("key"), [4, 4, 4]);
     assert_eq!(kernel("query"), [3, 3, 3]);
-    let unaligned = Transporter::new(tiny().with_align_key_cells(false), 1).unwrap();
+    let unaligned = Transporter::new(training(tiny_model().with_align_key_cells(false)), 1).unwrap();
     let shapes = policy::train::param_shapes(&unaligned.model);
     assert!(shapes.iter().any(|(p, s)| p.starts_with("key") && p.contains("down") && s[2..] == [3, 3, 3]));
     // Both networks read RGB, occupancy and offsets.
@@ -474,14 +483,14 @@ fn the_key_network_downsamples_cell_centred_and_the_query_network_tool_centred()
 #[test]
 fn the_gripper_state_and_time_reach_the_scores_only_with_proprio() {
     for proprio in [true, false] {
-        let t = Transporter::new(tiny().with_proprio(proprio), 6).unwrap();
+        let t = Transporter::new(training(tiny_model().with_proprio(proprio)), 6).unwrap();
         let s = synthetic_sample(&t, 31);
         let device = t.device.clone().without_autodiff();
         let logits = |p: [f32; 2]| -> Vec<f32> {
             let out = t.model.valid().forward(
                 &t.geometry,
-                t4(&s.scene, t.config.in_channels, t.config.scene_res, &device),
-                t4(&s.crop, t.config.in_channels, t.config.crop_res, &device),
+                t4(&s.scene, t.config.model.in_channels, t.config.model.scene_res, &device),
+                t4(&s.crop, t.config.model.in_channels, t.config.model.crop_res, &device),
                 p,
                 None,
             );
@@ -510,8 +519,8 @@ fn the_proprio_gains_start_at_one_and_learn_to_depend_on_the_gripper_state() {
     let level0 = |t: &Transporter, p: [f32; 2]| -> Vec<f32> {
         let out = t.model.valid().forward(
             &t.geometry,
-            t4(&s.scene, t.config.in_channels, t.config.scene_res, &device),
-            t4(&s.crop, t.config.in_channels, t.config.crop_res, &device),
+            t4(&s.scene, t.config.model.in_channels, t.config.model.scene_res, &device),
+            t4(&s.crop, t.config.model.in_channels, t.config.model.crop_res, &device),
             p,
             None,
         );
@@ -535,7 +544,7 @@ fn the_proprio_gains_start_at_one_and_learn_to_depend_on_the_gripper_state() {
 fn the_mask_loss_is_summed_over_the_labelled_voxels() {
     let t = Transporter::new(tiny(), 7).unwrap();
     let base = synthetic_sample(&t, 41);
-    let n = t.config.crop_res.pow(3);
+    let n = t.config.model.crop_res.pow(3);
     let with = |label: i8| TrainSample { mask_labels: Some(vec![label; n]), ..base.clone() };
     let loss = |s: TrainSample| t.evaluate(&[s]).loss;
     let unlabelled = loss(with(-1));
