@@ -254,8 +254,8 @@ impl TrainingConfig {
         Self::from_json(value).map_err(at)
     }
 
-    /// [`Self::from_json_file`] of a parsed value.
-    pub fn from_json(value: serde_json::Value) -> Result<Self, String> {
+    /// [`Self::from_json_file`] of a parsed value, whose repeated keys are already checked.
+    fn from_json(value: serde_json::Value) -> Result<Self, String> {
         let serde_json::Value::Object(mut top) = value else {
             return Err("expected a JSON object of config keys".into());
         };

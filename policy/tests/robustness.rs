@@ -40,23 +40,6 @@ fn load_json(dir: &Path, name: &str, text: &str) -> Result<TrainingConfig, Strin
     TrainingConfig::from_json_file(&p)
 }
 
-/// Keys of the model's config (inside "model" in the nested form).
-const MODEL_KEYS: [&str; 13] = [
-    "levels",
-    "scene_res",
-    "workspace",
-    "crop_res",
-    "rotation_recursion",
-    "features",
-    "unet_channels",
-    "in_channels",
-    "proprio",
-    "align_key_cells",
-    "head_hidden",
-    "align_top_down",
-    "use_mask",
-];
-
 #[test]
 fn bad_config_values_name_their_key_in_the_nested_and_the_flat_form() {
     let dir = scratch("configs");
@@ -99,7 +82,8 @@ fn bad_config_values_name_their_key_in_the_nested_and_the_flat_form() {
         ("cosine_decay", "yes".into(), "TYPE is \"yes\""),
     ];
     for (key, value, expected) in cases {
-        let in_model = MODEL_KEYS.contains(&key);
+        // A model key is one the nested form writes inside "model".
+        let in_model = nested["model"].get(key).is_some();
         let mut n = nested.clone();
         if in_model {
             n["model"][key] = value.clone();
