@@ -48,13 +48,13 @@ def main(args):
     tables = {label: successes(d) for label, d in runs}
     tasks = list(tables[runs[-1][0]])
 
-    print("| task | " + " | ".join(f"{label} / 25" for label, _ in runs) + " |")
+    print("| task | " + " | ".join(f"{label}: successes / episodes" for label, _ in runs) + " |")
     print("|---|" + "---:|" * len(runs))
     for task in tasks:
         cells = []
         for label, _ in runs:
             t = tables[label].get(task)
-            cells.append("-" if t is None else f"{t['successes']} ({', '.join(f'{k} {v}' for k, v in sorted(t['failures'].items()))})")
+            cells.append("-" if t is None else f"{t['successes']} / {t['episodes']} ({', '.join(f'{k} {v}' for k, v in sorted(t['failures'].items()))})")
         print(f"| {task} | " + " | ".join(cells) + " |")
     print()
     print("| task | run | held-out loss (lowest at step) | exact % per level | near % per level | open % | collide % |")
