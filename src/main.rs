@@ -96,6 +96,11 @@ enum Command {
         /// A preset (cpu-small, cpu-medium, paper) or a config JSON file.
         #[arg(long, default_value = "cpu-small")]
         config: String,
+        /// Change one key of --config, keeping its others (repeatable): a training key
+        /// (learning_rate=3e-4), a model key (use_mask=false, or model.use_mask=false); the
+        /// value is JSON.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Total Adam steps; with --resume, the run goes on until the checkpoint reaches it.
         #[arg(long, default_value_t = 500)]
         steps: usize,
@@ -213,6 +218,9 @@ enum BenchWhat {
     Policy {
         #[arg(long, default_value = "cpu-small")]
         config: String,
+        /// Change one key of --config, keeping its others (repeatable), as `kt train --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Time inference and SGD steps even for a config sized for a GPU (the paper's).
         #[arg(long)]
         timings: bool,
@@ -338,13 +346,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let variations = harness::eval::Variations::parse(&variation).map_err(anyhow::Error::msg)?;
             bench_tasks(seeds, &task, variations)
         }
-        Command::Bench { what: BenchWhat::Policy { config, timings, repeats } } => {
-            bench_policy(&config, timings, repeats.max(1))
+        Command::Bench { what: BenchWhat::Policy { config, set, timings, repeats } } => {
+            bench_policy(&config, &set, timings, repeats.max(1))
         }
         Command::Train {
             task,
             demos,
             config,
+            set,
             steps,
             out,
             resume,
@@ -359,7 +368,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
             let validation = validation.as_deref().map(|d| (d, validate_every));
             let run = TrainRun { steps, out: &out, resume, seed, skip_bad, validation, demo_augmentation_every };
-            train(&task, &demos, &config, run)
+            train(&task, &demos, &config, &set, run)
         }
         Command::Bench { what: BenchWhat::Env { episodes, size, task } } => bench_env(episodes.max(1), size, &task),
         Command::Bench { what: BenchWhat::World { plans } } => {
@@ -765,15 +774,24 @@ fn demos(
     Ok(if report.written.len() + report.existing.len() > 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
-fn policy_config(name: &str) -> Result<policy::TrainingConfig> {
-    if let Some(c) = policy::TrainingConfig::preset(name) {
-        return Ok(c);
-    }
-    let path = std::path::Path::new(name);
-    if path.is_file() {
-        return policy::TrainingConfig::from_json_file(path).map_err(anyhow::Error::msg);
-    }
-    bail!("unknown config \"{name}\": use {}, or a config JSON file", policy::TrainingConfig::PRESETS.join(", "))
+/// How a run names its config in its report: the preset or file, then each override.
+fn config_label(name: &str, overrides: &[String]) -> String {
+    std::iter::once(name.to_string())
+        .chain(overrides.iter().map(|o| format!("--set {o}")))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The preset or config file `name`, with the `--set` overrides applied.
+fn policy_config(name: &str, overrides: &[String]) -> Result<policy::TrainingConfig> {
+    let base = if let Some(c) = policy::TrainingConfig::preset(name) {
+        c
+    } else if std::path::Path::new(name).is_file() {
+        policy::TrainingConfig::from_json_file(std::path::Path::new(name)).map_err(anyhow::Error::msg)?
+    } else {
+        bail!("unknown config \"{name}\": use {}, or a config JSON file", policy::TrainingConfig::PRESETS.join(", "))
+    };
+    base.with_overrides(overrides).map_err(|e| anyhow::anyhow!("config {name}: {e}"))
 }
 
 /// How one `kt train` run goes.
@@ -802,9 +820,10 @@ fn load_samples(
         .map_err(anyhow::Error::msg)
 }
 
-fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Result<ExitCode> {
+fn train(task: &str, demos: &std::path::Path, config: &str, set: &[String], run: TrainRun) -> Result<ExitCode> {
     tasks::by_name(task)?;
-    let cfg = policy_config(config)?;
+    let cfg = policy_config(config, set)?;
+    let config = &config_label(config, set);
     let out = run.out;
     let mut t = if run.resume && out.join("config.json").exists() {
         let t = policy::Transporter::load(out, Some(&cfg.model))?;
@@ -899,8 +918,9 @@ fn train(task: &str, demos: &std::path::Path, config: &str, run: TrainRun) -> Re
     Ok(ExitCode::SUCCESS)
 }
 
-fn bench_policy(config: &str, timings: bool, repeats: usize) -> Result<ExitCode> {
-    let cfg = policy_config(config)?;
+fn bench_policy(config: &str, set: &[String], timings: bool, repeats: usize) -> Result<ExitCode> {
+    let cfg = policy_config(config, set)?;
+    let config = &config_label(config, set);
     let (rows, params) = policy::bench::policy_benchmarks(&cfg, timings, repeats, &mut |what| eprintln!("{what}"))
         .map_err(|e| anyhow::anyhow!("config {config}: {e}"))?;
     println!("config {config}: {params} parameters");

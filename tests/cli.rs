@@ -196,6 +196,11 @@ fn bad_counts_and_task_lists_are_refused_by_name() {
         ),
         (vec!["demos", "--task", "push_buttons", "--episodes", "0", "--out", o], "--episodes must be at least 1"),
         (vec!["robot", "--fk", "nan"], "outside the limits"),
+        (
+            vec!["train", "--task", "push_buttons", "--demos", o, "--out", o, "--set", "lerning_rate=1e-3"],
+            "--set lerning_rate=1e-3: unknown key \"lerning_rate\"",
+        ),
+        (vec!["bench", "policy", "--set", "use_mask=2"], "key \"model.use_mask\" is 2; it must be true or false"),
     ] {
         let (code, _, err) = kt(&args);
         assert_ne!(code, 0, "{args:?} was accepted");
@@ -234,10 +239,15 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
             h,
             "--validate-every",
             "2",
+            "--set",
+            "learning_rate=5e-4",
             "--out",
             o.to_str().unwrap(),
         ]);
         assert_eq!(code, 0, "{out}\n{err}");
+        // The override, and the preset's value of every other key.
+        let written = policy::TrainingConfig::from_json_file(&o.join("config.json")).unwrap();
+        assert_eq!(written, policy::TrainingConfig::cpu_small().with_learning_rate(5e-4));
         assert!(out.contains(&format!("recorded in {}", ckpt.join("checkpoints.json").display())), "{out}");
         // Every step's row; the held-out columns filled at step 2 and at the last step.
         let csv = std::fs::read_to_string(o.join("curves.csv")).unwrap();

@@ -303,6 +303,57 @@ impl TrainingConfig {
     }
 }
 
+impl TrainingConfig {
+    /// This config with `KEY=VALUE` overrides applied in order, as `kt train --set` gives them:
+    /// KEY is a training key (`learning_rate`), a model key (`use_mask`) or its nested path
+    /// (`model.use_mask`); VALUE is JSON (`1e-3`, `false`, `[8,16,32]`). Each override changes
+    /// one key and keeps every other at this config's value, so an ablation over a preset
+    /// differs from it in exactly the keys it names. The result is checked as a config file
+    /// is (types, ranges); a malformed override, an unknown key, or one key set twice is
+    /// refused with the override named.
+    pub fn with_overrides<S: AsRef<str>>(self, overrides: &[S]) -> Result<Self, String> {
+        if overrides.is_empty() {
+            return Ok(self);
+        }
+        let mut value = serde_json::to_value(&self).expect("a config serializes");
+        let mut seen: Vec<String> = Vec::new();
+        for o in overrides {
+            let o = o.as_ref();
+            let at = |what: String| format!("--set {o}: {what}");
+            let Some((key, raw)) = o.split_once('=') else {
+                return Err(at("expected KEY=VALUE".into()));
+            };
+            let key = key.trim();
+            let (path, name) = match key.strip_prefix("model.") {
+                Some(k) if MODEL_KEYS.iter().any(|(m, _)| *m == k) => ("model", k),
+                None if MODEL_KEYS.iter().any(|(m, _)| *m == key) => ("model", key),
+                None if TRAINING_KEYS.iter().any(|(t, _)| *t == key) => ("", key),
+                _ => {
+                    let known = names(&TRAINING_KEYS)
+                        .map(str::to_string)
+                        .chain(names(&MODEL_KEYS).map(|k| format!("model.{k}")));
+                    return Err(at(format!(
+                        "unknown key \"{key}\" (known keys: {})",
+                        known.collect::<Vec<_>>().join(", ")
+                    )));
+                }
+            };
+            let full = if path.is_empty() { name.to_string() } else { format!("{path}.{name}") };
+            if seen.contains(&full) {
+                return Err(at(format!("key \"{full}\" is set twice")));
+            }
+            seen.push(full);
+            let v: serde_json::Value = serde_json::from_str(raw.trim())
+                .map_err(|e| at(format!("the value \"{raw}\" is not JSON (a number, true / false, or a list): {e}")))?;
+            let object = if path.is_empty() { &mut value } else { &mut value[path] };
+            object.as_object_mut().expect("a config serializes to objects").insert(name.to_string(), v);
+        }
+        Self::from_json(value).map_err(|e| {
+            format!("--set {}: {e}", overrides.iter().map(AsRef::as_ref).collect::<Vec<_>>().join(" --set "))
+        })
+    }
+}
+
 fn within(key: &str, v: usize, lo: usize, hi: usize) -> Result<(), String> {
     if (lo..=hi).contains(&v) {
         Ok(())
@@ -482,6 +533,48 @@ const REQUIRED: [&str; 6] = ["levels", "scene_res", "crop_res", "rotation_recurs
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn overrides_change_only_the_keys_they_name_and_keep_the_presets_others() {
+        let base = TrainingConfig::cpu_medium();
+        let c = base.clone().with_overrides(&["model.use_mask=false", "augment=false"]).unwrap();
+        assert!(!c.model.use_mask && !c.augment);
+        // The preset's learning rate, not the struct's default: the trap of a config file
+        // that leaves a key out.
+        assert_eq!(c.learning_rate, 1e-3);
+        let mut restored = c.clone().with_augment(true);
+        restored.model.use_mask = true;
+        assert_eq!(restored, base, "a key besides the two named changed");
+        // A model key without its path, a list, a number in exponent form.
+        let d = base.clone().with_overrides(&["unet_channels=[4, 8]", "learning_rate=2.5e-4"]).unwrap();
+        assert_eq!(d.model.unet_channels, vec![4, 8]);
+        assert_eq!(d.learning_rate, 2.5e-4);
+        assert_eq!(base.clone().with_overrides::<&str>(&[]).unwrap(), base);
+    }
+
+    #[test]
+    fn bad_overrides_are_refused_naming_the_override() {
+        let base = TrainingConfig::cpu_small();
+        let err = |o: &[&str]| base.clone().with_overrides(o).unwrap_err();
+        let e = err(&["use_mask"]);
+        assert!(e.contains("--set use_mask") && e.contains("KEY=VALUE"), "{e}");
+        let e = err(&["model.learning_rate=1e-3"]);
+        assert!(e.contains("unknown key \"model.learning_rate\"") && e.contains("model.use_mask"), "{e}");
+        let e = err(&["lerning_rate=1e-3"]);
+        assert!(e.contains("unknown key \"lerning_rate\""), "{e}");
+        let e = err(&["use_mask=no"]);
+        assert!(e.contains("not JSON"), "{e}");
+        let e = err(&["use_mask=1"]);
+        assert!(e.contains("model.use_mask") && e.contains("true or false"), "{e}");
+        let e = err(&["learning_rate=-1"]);
+        assert!(e.contains("learning_rate is -1"), "{e}");
+        let e = err(&["learning_rate=NaN"]);
+        assert!(e.contains("not JSON"), "{e}");
+        let e = err(&["use_mask=false", "model.use_mask=true"]);
+        assert!(e.contains("\"model.use_mask\" is set twice"), "{e}");
+        let e = err(&["rotation_recursion=9"]);
+        assert!(e.contains("rotation_recursion") && e.contains("at most"), "{e}");
+    }
 
     #[test]
     fn the_learning_rate_warms_up_then_decays_along_a_half_cosine() {
