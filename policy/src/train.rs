@@ -143,20 +143,26 @@ impl Transporter {
         Ok(Self { optimizer: AdamConfig::new().init(), config, geometry, model, step: 0, seed, task: None, device })
     }
 
-    /// Each sample's loss (teacher-forced), each level's teacher-forced choice, and whether the
+    /// Each sample's loss (teacher-forced) under `model` on `device` (the trainer's own with
+    /// autodiff, or its weights without), each level's teacher-forced choice, and whether the
     /// open and collide heads chose their labels; the U-Nets run once for the whole batch.
-    fn batch_losses(&self, batch: &[TrainSample]) -> Vec<(Tensor<1>, Vec<Choice>, bool, bool)> {
+    fn batch_losses(
+        &self,
+        model: &KeyframeTransporter,
+        device: &Device,
+        batch: &[TrainSample],
+    ) -> Vec<(Tensor<1>, Vec<Choice>, bool, bool)> {
         let (scenes, crops) =
-            batch_inputs(&self.config.model, batch.iter().map(|s| (&s.scene[..], &s.crop[..])), &self.device);
+            batch_inputs(&self.config.model, batch.iter().map(|s| (&s.scene[..], &s.crop[..])), device);
         let proprio: Vec<[f32; 2]> = batch.iter().map(|s| s.proprio).collect();
         let labels: Vec<Label> = batch.iter().map(|s| s.label.clone()).collect();
-        let outputs = self.model.forward_batch(&self.geometry, scenes, crops, &proprio, Some(&labels));
-        batch.iter().zip(outputs).map(|(s, out)| self.sample_loss(s, out)).collect()
+        let outputs = model.forward_batch(&self.geometry, scenes, crops, &proprio, Some(&labels));
+        batch.iter().zip(outputs).map(|(s, out)| self.sample_loss(s, out, device)).collect()
     }
 
-    /// The loss of one sample from its forward pass `out`, each level's teacher-forced choice,
-    /// and whether the open and collide heads chose their labels.
-    fn sample_loss(&self, s: &TrainSample, out: Output) -> (Tensor<1>, Vec<Choice>, bool, bool) {
+    /// The loss of one sample from its forward pass `out` (on `device`), each level's
+    /// teacher-forced choice, and whether the open and collide heads chose their labels.
+    fn sample_loss(&self, s: &TrainSample, out: Output, device: &Device) -> (Tensor<1>, Vec<Choice>, bool, bool) {
         let mut loss: Option<Tensor<1>> = None;
         let mut add = |t: Tensor<1>| {
             loss = Some(match loss.take() {
@@ -180,8 +186,8 @@ impl Transporter {
             let n = labels.len();
             let target: Vec<f32> = labels.iter().map(|&v| v.max(0) as f32).collect();
             let weight: Vec<f32> = labels.iter().map(|&v| if v >= 0 { 1.0 } else { 0.0 }).collect();
-            let target = Tensor::<1>::from_data(TensorData::new(target, [n]), &self.device);
-            let weight = Tensor::<1>::from_data(TensorData::new(weight, [n]), &self.device);
+            let target = Tensor::<1>::from_data(TensorData::new(target, [n]), device);
+            let weight = Tensor::<1>::from_data(TensorData::new(weight, [n]), device);
             let err = (burn::tensor::activation::sigmoid(m.clone()) - target).powf_scalar(2.0) * weight;
             // The paper's sum over the labelled voxels, not a mean: a crop with more labelled
             // voxels weighs more.
@@ -201,8 +207,11 @@ impl Transporter {
             level_near: vec![0.0; levels],
             ..HeldOut::default()
         };
+        // The weights without the autodiff wrapper: no backward follows, and on the autodiff
+        // device every chunk's forward would record a graph of its activations.
+        let (model, device) = (self.model.valid(), self.device.clone().without_autodiff());
         let per_pass = self.config.batch_size.max(1);
-        let losses = samples.chunks(per_pass).flat_map(|chunk| self.batch_losses(chunk));
+        let losses = samples.chunks(per_pass).flat_map(|chunk| self.batch_losses(&model, &device, chunk));
         for (s, (loss, chosen, o, c)) in samples.iter().zip(losses) {
             let value: f32 = loss.into_scalar();
             e.loss += value as f64;
@@ -278,7 +287,7 @@ impl Transporter {
         let mut total: Option<Tensor<1>> = None;
         let mut level_hits = vec![0usize; self.config.model.levels];
         let (mut open_hits, mut collide_hits) = (0, 0);
-        for (s, (loss, chosen, o, c)) in batch.iter().zip(self.batch_losses(batch)) {
+        for (s, (loss, chosen, o, c)) in batch.iter().zip(self.batch_losses(&self.model, &self.device, batch)) {
             total = Some(match total {
                 None => loss,
                 Some(t) => t + loss,

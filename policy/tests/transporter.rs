@@ -555,3 +555,26 @@ fn the_mask_loss_is_summed_over_the_labelled_voxels() {
     assert!(both >= 0.5 * n as f64 - 1e-3, "mask terms {both} over {n} voxels");
     assert!(both <= n as f64 + 1e-3, "mask terms {both} over {n} voxels");
 }
+
+#[test]
+fn held_out_statistics_without_autodiff_equal_the_training_steps_own() {
+    let mut t = Transporter::new(tiny(), 11).unwrap();
+    let n = t.config.model.crop_res.pow(3);
+    // Mask labels of all three kinds, so the mask term (built on the evaluation's device) counts.
+    let batch: Vec<TrainSample> = (0..t.config.batch_size.max(2))
+        .map(|i| {
+            let s = synthetic_sample(&t, 50 + i as u64);
+            TrainSample { mask_labels: Some((0..n).map(|v| (v % 3) as i8 - 1).collect()), ..s }
+        })
+        .collect();
+    let held_out = t.evaluate(&batch);
+    // The step reports its batch's loss and accuracies before its own update.
+    let step = t.train_step(&batch);
+    let rel = (held_out.loss - step.loss).abs() / step.loss.abs().max(1e-12);
+    assert!(rel < 1e-5, "held-out loss {} against the step's {}", held_out.loss, step.loss);
+    assert_eq!(held_out.level_exact, step.level_accuracy, "teacher-forced choices differ");
+    assert_eq!(held_out.open_accuracy, step.open_accuracy);
+    assert_eq!(held_out.collide_accuracy, step.collide_accuracy);
+    // After the update, evaluation reads the new weights, not a copy taken earlier.
+    assert_ne!(t.evaluate(&batch).loss, held_out.loss, "evaluation did not see the step's update");
+}
