@@ -25,7 +25,7 @@ use burn_flex::{Flex, FlexTensor};
 use rayon::prelude::*;
 
 /// The autodiff backend that `Device::flex().autodiff()` runs (no gradient checkpointing).
-type FlexAutodiff = Autodiff<Flex, NoCheckpointing>;
+pub(crate) type FlexAutodiff = Autodiff<Flex, NoCheckpointing>;
 
 /// `conv3d` with stride 1, dilation 1, one group and `padding` cells of zeros on every side.
 pub fn conv3d_stride1(x: Tensor<5>, weight: Tensor<5>, bias: Option<Tensor<1>>, padding: usize) -> Tensor<5> {
@@ -94,7 +94,7 @@ impl Backward<Flex, 2> for Conv3dStride1 {
 
 /// The tensor's values in row-major order: borrowed when it is contiguous already (the usual
 /// case on this path), copied only when it is a strided view.
-fn contiguous(t: &FlexTensor) -> std::borrow::Cow<'_, [f32]> {
+pub(crate) fn contiguous(t: &FlexTensor) -> std::borrow::Cow<'_, [f32]> {
     match t.as_slice::<f32>() {
         Some(s) => std::borrow::Cow::Borrowed(s),
         None => std::borrow::Cow::Owned(

@@ -4,6 +4,7 @@
 use crate::config::{KeyframeTransporterConfig, PROPRIO_INPUTS};
 use crate::fast_conv::conv3d_stride1;
 use crate::nets::UNet3d;
+pub use crate::rotate::rotate_kernels;
 use crate::sampling::{rotation_table, SampleTable};
 use crate::so3_grid::So3Grid;
 use burn::module::Module;
@@ -11,7 +12,7 @@ use burn::nn::{Initializer, Linear, LinearConfig};
 use burn::tensor::activation::{log_softmax, relu, sigmoid};
 use burn::tensor::module::conv3d;
 use burn::tensor::ops::ConvOptions;
-use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::tensor::{Device, Tensor, TensorData};
 
 /// Translation candidates per axis at finer levels: the children of the parent's 3^3
 /// neighbourhood (policy.md section c, option B).
@@ -35,7 +36,7 @@ pub struct Geometry {
     /// children[l][r]: rotations of level l + 1 near rotation r of level l.
     pub children: Vec<Vec<Vec<u32>>>,
     /// Level 0: every rotation of its grid applied to the level-0 query kernel.
-    pub level0_table: SampleTable,
+    pub level0_table: std::sync::Arc<SampleTable>,
     /// Finer levels: the sampling table of each parent rotation's candidates, built on first
     /// use (a forward pass would otherwise rebuild it every time).
     finer_tables: Vec<std::sync::Mutex<std::collections::HashMap<usize, std::sync::Arc<SampleTable>>>>,
@@ -49,7 +50,7 @@ impl Geometry {
             (0..config.levels).map(|l| So3Grid::new(config.rotation_recursion + l as u8).rotated(g)).collect();
         let children =
             (0..config.levels.saturating_sub(1)).map(|l| grids[l].children_within_spacing(&grids[l + 1])).collect();
-        let level0_table = rotation_table(&grids[0].rotations, config.kernel_res(0));
+        let level0_table = std::sync::Arc::new(rotation_table(&grids[0].rotations, config.kernel_res(0)));
         let finer_tables = (1..config.levels).map(|_| Default::default()).collect();
         Self { config: config.clone(), grids, children, level0_table, finer_tables }
     }
@@ -147,33 +148,8 @@ pub struct Output {
     pub mask_logits: Option<Tensor<1>>,
 }
 
-fn int_tensor(values: Vec<i64>, device: &Device) -> Tensor<1, Int> {
-    let n = values.len();
-    Tensor::from_data(TensorData::new(values, [n]), device)
-}
-
 fn float_tensor<const D: usize>(values: Vec<f32>, shape: [usize; D], device: &Device) -> Tensor<D> {
     Tensor::from_data(TensorData::new(values, shape), device)
-}
-
-/// Copies of a [C, k, k, k] feature grid rotated by each rotation of `table`, as conv
-/// weights [J, C, k, k, k]. Eight gathers times trilinear weights, so gradients flow.
-pub fn rotate_kernels(q: Tensor<4>, table: &SampleTable, device: &Device) -> Tensor<5> {
-    let [c, k, _, _] = q.dims();
-    let n = k * k * k;
-    let j = table.indices.len() / n;
-    let flat = Tensor::cat(vec![q.reshape([c, n]), Tensor::zeros([c, 1], device)], 1);
-    let mut acc: Option<Tensor<2>> = None;
-    for corner in 0..8 {
-        let idx = int_tensor(table.indices.iter().map(|i| i[corner] as i64).collect(), device);
-        let w = float_tensor(table.weights.iter().map(|w| w[corner]).collect(), [1, j * n], device);
-        let term = flat.clone().select(1, idx) * w;
-        acc = Some(match acc {
-            None => term,
-            Some(a) => a + term,
-        });
-    }
-    acc.expect("eight corners").reshape([c, j, k, k, k]).swap_dims(0, 1)
 }
 
 /// Level-0 scores: every rotated kernel correlated with the whole key grid (one conv3d whose

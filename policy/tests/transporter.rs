@@ -9,7 +9,7 @@ use policy::sampling::rotation_table;
 use policy::so3_grid::{angle_between, quat_conj, quat_mul, So3Grid};
 use policy::train::{compute_device, StepStats, TrainSample};
 use policy::{synthetic_sample, KeyframeTransporterConfig, TrainingConfig, Transporter};
-use std::sync::{Mutex, MutexGuard, OnceLock};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
 /// Small enough to train in seconds: 2 levels, 8^3 -> 16^3 cells, 72 -> 576 rotations,
 /// a 5^3 crop, 8 features.
@@ -129,9 +129,9 @@ fn rotating_the_in_hand_features_moves_the_chosen_rotation_to_compensate() {
     let query = t4(&q, c, k, &device);
     // The scene holds the query rotated by a grid rotation, at the centre.
     let truth = 200usize;
-    let placed =
-        rotate_kernels(query.clone(), &rotation_table(&[grid.rotations[truth]], k), &device).reshape([c, k, k, k]);
-    let all = rotation_table(&grid.rotations, k);
+    let placed = rotate_kernels(query.clone(), &Arc::new(rotation_table(&[grid.rotations[truth]], k)), &device)
+        .reshape([c, k, k, k]);
+    let all = Arc::new(rotation_table(&grid.rotations, k));
     let best = |q: Tensor<4>| {
         let scores: Vec<f32> =
             correlate_dense(placed.clone(), rotate_kernels(q, &all, &device)).into_data().try_into_vec().unwrap();
@@ -140,7 +140,7 @@ fn rotating_the_in_hand_features_moves_the_chosen_rotation_to_compensate() {
     assert_eq!(best(query.clone()), truth);
     for g2 in [5usize, 77, 300, 450] {
         let g = grid.rotations[g2];
-        let rotated = rotate_kernels(query.clone(), &rotation_table(&[g], k), &device).reshape([c, k, k, k]);
+        let rotated = rotate_kernels(query.clone(), &Arc::new(rotation_table(&[g], k)), &device).reshape([c, k, k, k]);
         let chosen = best(rotated);
         let expected = quat_mul(grid.rotations[truth], quat_conj(g));
         let err = angle_between(grid.rotations[chosen], expected).to_degrees();
@@ -267,7 +267,7 @@ fn coarse_to_fine_matches_dense_scoring_over_the_final_candidates() {
         let (keys, queries, _) = model.features(&t.geometry, scene, crop, s.proprio);
         let rotations = &t.geometry.children[0][parent.rotation];
         let quats: Vec<_> = rotations.iter().map(|&r| t.geometry.grids[1].rotations[r as usize]).collect();
-        let kernels = rotate_kernels(queries[1].clone(), &rotation_table(&quats, cfg.kernel_res(1)), &device);
+        let kernels = rotate_kernels(queries[1].clone(), &Arc::new(rotation_table(&quats, cfg.kernel_res(1))), &device);
         let dense: Vec<f32> = correlate_dense(keys[1].clone(), kernels).into_data().try_into_vec().unwrap();
         let tr = cfg.translation_res(1);
         let start = parent.cell.map(|c| 2 * c as i64 - 2);
