@@ -14,6 +14,7 @@ pub mod infer;
 pub mod manifest;
 pub mod model;
 pub mod nets;
+pub mod norm_act;
 pub mod rotate;
 pub mod sampling;
 pub mod serve;

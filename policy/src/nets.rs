@@ -1,11 +1,11 @@
 //! The 3D U-Net used for both the key (scene) and the query (in-hand) network.
 
 use crate::fast_conv::conv3d_stride1;
+use crate::norm_act::norm_leaky_relu;
 use crate::strided;
 use burn::module::Module;
 use burn::nn::conv::{Conv3d, Conv3dConfig, ConvTranspose3d, ConvTranspose3dConfig};
 use burn::nn::{InstanceNorm, InstanceNormConfig, PaddingConfig3d};
-use burn::tensor::activation::leaky_relu;
 use burn::tensor::{Device, Tensor};
 
 const SLOPE: f64 = 0.01;
@@ -31,8 +31,8 @@ impl ConvBlock {
     }
 
     fn forward(&self, x: Tensor<5>) -> Tensor<5> {
-        let x = leaky_relu(self.norm1.forward(same(&self.conv1, x)), SLOPE);
-        leaky_relu(self.norm2.forward(same(&self.conv2, x)), SLOPE)
+        let x = norm_leaky_relu(&self.norm1, same(&self.conv1, x), SLOPE);
+        norm_leaky_relu(&self.norm2, same(&self.conv2, x), SLOPE)
     }
 }
 
