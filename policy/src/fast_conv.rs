@@ -224,13 +224,16 @@ fn forward(x: &FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
     let [od, oh, ow] = [d2 + 1 - kd, h2 + 1 - kh, w2 + 1 - kw];
     let cells = od * oh * ow;
     let rows = c * kd * kh * kw;
-    let mut out = vec![0f32; b * o * cells];
+    let total = b * o * cells;
     if cells == 0 || o == 0 || c == 0 {
-        return FlexTensor::from_data(TensorData::new(out, [b, o, od, oh, ow]));
+        return FlexTensor::from_data(TensorData::new(vec![0f32; total], [b, o, od, oh, ow]));
     }
     let xs = contiguous(x);
     let ws = contiguous(w);
     let tiles = LineTiles::new(rows, [od, oh, ow]);
+    // Not zeroed first: the tiles overwrite every value (a memset of the whole output on the
+    // calling thread took a tenth of its serial time in a profile of the training step).
+    let mut out: Vec<f32> = Vec::with_capacity(total);
     let dst = SendPtr(out.as_mut_ptr());
     (0..b * tiles.per_item).into_par_iter().for_each(|tile| {
         let (bi, l0, n) = tiles.get(tile);
@@ -252,6 +255,10 @@ fn forward(x: &FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
             }
         });
     });
+    // SAFETY: the tiles cover every output line of every batch item, and each tile's product
+    // wrote all o channels of its lines (`matmul` without `accumulate` never reads dst), so
+    // all `total` values are initialised.
+    unsafe { out.set_len(total) };
     FlexTensor::from_data(TensorData::new(out, [b, o, od, oh, ow]))
 }
 

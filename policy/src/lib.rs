@@ -15,6 +15,7 @@ pub mod manifest;
 pub mod model;
 pub mod nets;
 pub mod norm_act;
+pub mod phases;
 pub mod rotate;
 pub mod sampling;
 pub mod serve;

@@ -10,8 +10,9 @@
 //! stride-1 2^3 convolution to 8 times the channels followed by depth-to-space. The multiply-adds
 //! are the same as the strided operation's (a 3^3 kernel is zero-padded to 4^3); what changes is
 //! that the convolution is one [`conv3d_stride1`], whose backward pass is the fast one, and the
-//! rearrangements are reshapes and permutations that burn differentiates itself. The modules
-//! keep burn's `Conv3d` / `ConvTranspose3d` parameters, so checkpoints are unchanged.
+//! rearrangements are [`crate::phases`]' parallel copies on Flex (on other backends, reshapes
+//! and permutations that burn differentiates itself). The modules keep burn's `Conv3d` /
+//! `ConvTranspose3d` parameters, so checkpoints are unchanged.
 
 use crate::fast_conv::conv3d_stride1;
 use burn::nn::conv::{Conv3d, ConvTranspose3d};
@@ -64,22 +65,24 @@ pub fn conv3d_stride2(x: Tensor<5>, weight: Tensor<5>, bias: Option<Tensor<1>>, 
     let m = (d + 2 * padding - k) / STRIDE + 1;
     // x' needs 2(m + 1) cells: the output's m cells and the 2-tap kernel's one more. Cells past
     // them are never read (an odd grid without padding has one), so they are cut.
-    let needed = STRIDE * (m + 1);
-    let xp = if padding + d <= needed {
-        x.pad([(padding, needed - padding - d); 3], PadMode::Constant(0.0))
-    } else {
-        let keep = 0..needed - padding;
-        x.slice([0..b, 0..c, keep.clone(), keep.clone(), keep]).pad([(padding, 0); 3], PadMode::Constant(0.0))
-    };
     let n = m + 1;
-    // [B, C, j_z, u_z, j_y, u_y, j_x, u_x] -> [B, C, u_z, u_y, u_x, j_z, j_y, j_x].
-    let phases = xp.reshape([b, c, n, STRIDE, n, STRIDE, n, STRIDE]).permute([0, 1, 3, 5, 7, 2, 4, 6]).reshape([
-        b,
-        c * 8,
-        n,
-        n,
-        n,
-    ]);
+    let phases = crate::phases::space_to_depth(&x, padding, n).unwrap_or_else(|| {
+        let needed = STRIDE * n;
+        let xp = if padding + d <= needed {
+            x.pad([(padding, needed - padding - d); 3], PadMode::Constant(0.0))
+        } else {
+            let keep = 0..needed - padding;
+            x.slice([0..b, 0..c, keep.clone(), keep.clone(), keep]).pad([(padding, 0); 3], PadMode::Constant(0.0))
+        };
+        // [B, C, j_z, u_z, j_y, u_y, j_x, u_x] -> [B, C, u_z, u_y, u_x, j_z, j_y, j_x].
+        xp.reshape([b, c, n, STRIDE, n, STRIDE, n, STRIDE]).permute([0, 1, 3, 5, 7, 2, 4, 6]).reshape([
+            b,
+            c * 8,
+            n,
+            n,
+            n,
+        ])
+    });
     let taps = PHASED_KERNEL - k;
     let wp = weight.pad([(0, taps); 3], PadMode::Constant(0.0));
     // [O, C, t_z, u_z, t_y, u_y, t_x, u_x] -> [O, C, u_z, u_y, u_x, t_z, t_y, t_x]: the
@@ -132,16 +135,16 @@ pub fn conv_transpose3d_stride2(
         .reshape([o * 8, c, 2, 2, 2]);
     let n = m + 1;
     let phased = conv3d_stride1(x, wk, None, 1);
-    // [B, O, r_z, r_y, r_x, Q_z, Q_y, Q_x] -> [B, O, Q_z, r_z, Q_y, r_y, Q_x, r_x].
-    let z = phased.reshape([b, o, STRIDE, STRIDE, STRIDE, n, n, n]).permute([0, 1, 5, 2, 6, 3, 7, 4]).reshape([
-        b,
-        o,
-        STRIDE * n,
-        STRIDE * n,
-        STRIDE * n,
-    ]);
-    let cells = padding..padding + out;
-    let y = z.slice([0..b, 0..o, cells.clone(), cells.clone(), cells]);
+    let y =
+        crate::phases::depth_to_space(&phased, padding, out).unwrap_or_else(|| {
+            // [B, O, r_z, r_y, r_x, Q_z, Q_y, Q_x] -> [B, O, Q_z, r_z, Q_y, r_y, Q_x, r_x].
+            let z = phased
+                .reshape([b, o, STRIDE, STRIDE, STRIDE, n, n, n])
+                .permute([0, 1, 5, 2, 6, 3, 7, 4])
+                .reshape([b, o, STRIDE * n, STRIDE * n, STRIDE * n]);
+            let cells = padding..padding + out;
+            z.slice([0..b, 0..o, cells.clone(), cells.clone(), cells])
+        });
     match bias {
         Some(bias) => y + bias.reshape([1, o, 1, 1, 1]),
         None => y,
