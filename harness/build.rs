@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 
 fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    // An unreadable folder fails the build: embedding nothing would give a library that cannot
+    // load its own robot.
+    let entries = std::fs::read_dir(dir).unwrap_or_else(|e| panic!("cannot read {}: {e}", dir.display()));
     let mut entries: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
     entries.sort();
     for p in entries {
@@ -17,10 +19,15 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
 }
 
 fn main() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("scenes");
+    // Read when the script runs, not baked in when it is compiled: cargo reuses a compiled
+    // build script for a checkout at another path (a worktree sharing the target folder), and
+    // the path baked into it may no longer exist.
+    let manifest = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
+    let root = Path::new(&manifest).join("..").join("scenes");
     println!("cargo:rerun-if-changed={}", root.display());
     let mut files = Vec::new();
     walk(&root, &mut files);
+    assert!(!files.is_empty(), "no files under {}", root.display());
     let mut code = String::from(
         "/// Every file under `scenes/`: path relative to it, contents.\npub static FILES: &[(&str, &[u8])] = &[\n",
     );
