@@ -113,10 +113,13 @@ fn input_grad(grad: FlexTensor, w: &FlexTensor, padding: usize, x_dims: [usize; 
     // scores from a 22^3 region) has far fewer output cells than input cells; there the flipped
     // kernel would slide over a gradient that is mostly padding, and scattering each output
     // cell's contribution (col2im) does the same arithmetic as the forward pass instead.
-    if d * h * wd > 2 * od * oh * ow {
+    let k = kd * kh * kw;
+    // Level 0's correlation (72 rotations from 16 features) has far more output channels than
+    // input channels: the flipped kernel's im2col block would hold O x taps rows per cell where
+    // scattering computes C x taps, and its product would have only C rows.
+    if d * h * wd > 2 * od * oh * ow || (o >= 2 * c && k >= 64) {
         return input_grad_scattered(&grad, w, padding, x_dims);
     }
-    let k = kd * kh * kw;
     let src = contiguous(w);
     let mut flipped = vec![0f32; o * c * k];
     for oi in 0..o {
@@ -201,6 +204,10 @@ fn input_grad_scattered(grad: &FlexTensor, w: &FlexTensor, padding: usize, x_dim
 
 /// Tiles whose weight-gradient products one rayon task sums before the tasks' sums are added.
 const TILES_PER_GROUP: usize = 4;
+/// Fewest tiles (and weight-gradient groups) one convolution is cut into where it has lines
+/// enough: a constant, not the thread count, so that the sums' order never depends on the
+/// machine.
+const MIN_TILES: usize = 8;
 
 /// Output cells per tile of the forward convolution: the tile's im2col block (kernel taps x
 /// cells) and its output stay in a core's cache, where one block for a whole grid would not.
@@ -278,7 +285,10 @@ impl LineTiles {
     fn new(rows: usize, out: [usize; 3]) -> Self {
         let [od, oh, ow] = out;
         let cells_per_tile = TILE_CELLS.min(TILE_FLOATS / rows.max(1)).max(ow);
-        let lines_per_tile = (cells_per_tile / ow.max(1)).max(1);
+        // At least MIN_TILES tiles where there are lines enough, so that a correlation of one
+        // sample's small grid (6^3 or 12^3 scores from thousands of im2col rows) keeps every
+        // core busy.
+        let lines_per_tile = (cells_per_tile / ow.max(1)).max(1).min((od * oh).div_ceil(MIN_TILES)).max(1);
         Self { lines_per_tile, per_item: (od * oh).div_ceil(lines_per_tile), out, rows }
     }
 
@@ -491,11 +501,14 @@ fn weight_grad(x: &FlexTensor, grad: &FlexTensor, w_dims: &[usize; 5], padding: 
     // happen in the same order whatever the thread count and however rayon splits the work, so
     // a run is reproducible to the bit (a resumed run equals one that never stopped).
     let total = b * tiles.per_item;
-    let groups: Vec<Vec<f32>> = (0..total.div_ceil(TILES_PER_GROUP))
+    // Fewer tiles per group when there are few tiles, so there are groups for every core; the
+    // group size depends on the shapes alone.
+    let per_group = (total / MIN_TILES).clamp(1, TILES_PER_GROUP);
+    let groups: Vec<Vec<f32>> = (0..total.div_ceil(per_group))
         .into_par_iter()
         .map(|g| {
             let mut acc = vec![0f32; rows * o];
-            for tile in g * TILES_PER_GROUP..((g + 1) * TILES_PER_GROUP).min(total) {
+            for tile in g * per_group..((g + 1) * per_group).min(total) {
                 let (bi, l0, n) = tiles.get(tile);
                 let xb = &xs[bi * c * d * h * wd..(bi + 1) * c * d * h * wd];
                 let gb = &gs[bi * o * cells..(bi + 1) * o * cells];
@@ -604,6 +617,10 @@ mod tests {
             // The input gradient by scattering (far fewer output cells than input cells), with
             // padding on a non-cubic grid and a batch of 2.
             ([2, 3, 10, 9, 8], 2, 5, 1),
+            // ... and with "same" padding where there are more output channels than input
+            // channels (level 0's correlation), on one batch item of few lines, so that the
+            // forward and weight-gradient tiles are cut to MIN_TILES short ones.
+            ([1, 2, 6, 5, 7], 5, 5, 2),
         ];
         for (i, (dims, o, k, padding)) in cases.into_iter().enumerate() {
             let fast = grads(true, dims, o, k, padding, 10 + i as u64);
