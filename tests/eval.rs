@@ -156,6 +156,17 @@ fn runs_of_different_tasks_merge_into_one_table() {
     assert_eq!(merged.run.config["per_task"]["push_buttons"]["scene_res"], 24);
     assert_eq!(merged.run.config["per_task"]["close_jar"], whole.run.config);
     assert_eq!(merged.tasks, whole.tasks);
+    assert_eq!(merged.run.git_commit, "test", "one commit throughout stays as it is");
+    // Folders written by different builds keep every build's commit with its tasks.
+    for (dir, commit) in [(&c0, "aaa"), (&c1, "bbb")] {
+        let mut info: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("run.json")).unwrap()).unwrap();
+        info["git_commit"] = serde_json::json!(commit);
+        std::fs::write(dir.join("run.json"), info.to_string()).unwrap();
+    }
+    let merged = merge(&[&p, &c0, &c1], &scratch("commits"), false).unwrap();
+    assert_eq!(merged.run.git_commit, "test (push_buttons); aaa (close_jar); bbb (close_jar)");
+    assert!(merged.markdown().contains("commit test (push_buttons); aaa (close_jar); bbb (close_jar)"));
 }
 
 /// A scripted run of 3 push_buttons episodes in a fresh folder: its tasks, the folder, its

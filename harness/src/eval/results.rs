@@ -316,6 +316,9 @@ pub fn append_record(path: &Path, r: &EpisodeRecord) -> std::io::Result<()> {
 pub fn merge(dirs: &[&Path], out: &Path, allow_partial: bool) -> Result<Summary, String> {
     let mut run: Option<RunInfo> = None;
     let mut configs: Vec<(String, serde_json::Value)> = Vec::new();
+    // Each folder's commit and its tasks, in folder order: shards built from different commits
+    // keep every commit, not the first folder's alone.
+    let mut commits: Vec<(String, Vec<String>)> = Vec::new();
     let mut records: BTreeMap<(String, u64), EpisodeRecord> = BTreeMap::new();
     for d in dirs {
         let info: RunInfo = crate::files::read_result_text(&d.join("run.json"))
@@ -350,6 +353,16 @@ pub fn merge(dirs: &[&Path], out: &Path, allow_partial: bool) -> Result<Summary,
         for t in &info.tasks {
             configs.push((t.clone(), info.config.clone()));
         }
+        match commits.iter_mut().find(|(c, _)| *c == info.git_commit) {
+            Some((_, tasks)) => {
+                for t in &info.tasks {
+                    if !tasks.contains(t) {
+                        tasks.push(t.clone());
+                    }
+                }
+            }
+            None => commits.push((info.git_commit.clone(), info.tasks.clone())),
+        }
         let path = d.join("episodes.jsonl");
         for r in read_run_records(&path, &info)? {
             let key = (r.task.clone(), r.index);
@@ -368,6 +381,10 @@ pub fn merge(dirs: &[&Path], out: &Path, allow_partial: bool) -> Result<Summary,
     if configs.iter().any(|(_, c)| *c != configs[0].1) {
         let per_task: serde_json::Map<String, serde_json::Value> = configs.into_iter().collect();
         run.config = serde_json::json!({ "per_task": per_task });
+    }
+    if commits.len() > 1 {
+        run.git_commit =
+            commits.iter().map(|(c, tasks)| format!("{c} ({})", tasks.join(", "))).collect::<Vec<_>>().join("; ");
     }
     // A merge is the whole run: a summary that promises more episodes than it holds would lie.
     let missing: Vec<String> = run
