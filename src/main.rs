@@ -833,6 +833,14 @@ fn train(task: &str, demos: &std::path::Path, config: &str, set: &[String], run:
         if t.seed != run.seed {
             bail!("{}: the checkpoint was trained with --seed {}; resume it with the same seed", out.display(), t.seed);
         }
+        let differences = t.config.training_differences(&cfg);
+        if !differences.is_empty() {
+            bail!(
+                "{}: the checkpoint was trained with {}; a resumed run keeps its own training config, so resume it with the --config and --set it was started with",
+                out.display(),
+                differences.join(", ")
+            );
+        }
         println!("resuming {} at step {} of {}", out.display(), t.step, run.steps);
         t
     } else {

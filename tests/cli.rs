@@ -259,6 +259,22 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
         assert!(rows[2][val_loss].parse::<f64>().unwrap().is_finite(), "{csv}");
         assert!(o.join("curves.png").is_file());
     }
+    // Resuming with another training key than the checkpoint's is refused, naming it; with the
+    // same ones the run goes on (here: it is at its --steps already).
+    let pb = ckpt.join("pb_run");
+    let pb_demos = format!("{d}/push_buttons");
+    let resume = |set: &[&str]| {
+        let mut args = vec!["train", "--task", "push_buttons", "--demos", &pb_demos, "--steps", "3", "--resume"];
+        args.extend_from_slice(set);
+        args.extend_from_slice(&["--out", pb.to_str().unwrap()]);
+        kt(&args)
+    };
+    let (code, _, err) = resume(&[]);
+    assert_ne!(code, 0);
+    assert!(err.contains("learning_rate 0.0005 (asked: 0.001)"), "{err}");
+    let (code, out, err) = resume(&["--set", "learning_rate=5e-4"]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(out.contains("already at step 3"), "{out}");
     // Training demos given as held-out ones are refused by their split.
     let (code, _, err) = kt(&[
         "train",

@@ -301,9 +301,25 @@ impl TrainingConfig {
         config.validate()?;
         Ok(config)
     }
-}
 
-impl TrainingConfig {
+    /// The training keys (not the model's) whose values differ between this config and
+    /// `asked`, as `key value (asked: other)`: a resumed run goes on with its checkpoint's
+    /// training config, so a different learning rate or schedule asked for on resume would
+    /// otherwise be dropped without a word.
+    pub fn training_differences(&self, asked: &TrainingConfig) -> Vec<String> {
+        let (mine, theirs) = (serde_json::to_value(self), serde_json::to_value(asked));
+        let (Ok(serde_json::Value::Object(mine)), Ok(serde_json::Value::Object(theirs))) = (mine, theirs) else {
+            unreachable!("a config serializes to an object");
+        };
+        names(&TRAINING_KEYS)
+            .filter(|k| mine.get(*k) != theirs.get(*k))
+            .map(|k| {
+                let show = |v: Option<&serde_json::Value>| v.map(ToString::to_string).unwrap_or_else(|| "unset".into());
+                format!("{k} {} (asked: {})", show(mine.get(k)), show(theirs.get(k)))
+            })
+            .collect()
+    }
+
     /// This config with `KEY=VALUE` overrides applied in order, as `kt train --set` gives them:
     /// KEY is a training key (`learning_rate`), a model key (`use_mask`) or its nested path
     /// (`model.use_mask`); VALUE is JSON (`1e-3`, `false`, `[8,16,32]`). Each override changes
@@ -550,6 +566,20 @@ mod tests {
         assert_eq!(d.model.unet_channels, vec![4, 8]);
         assert_eq!(d.learning_rate, 2.5e-4);
         assert_eq!(base.clone().with_overrides::<&str>(&[]).unwrap(), base);
+    }
+
+    #[test]
+    fn training_differences_name_the_training_keys_and_ignore_the_models() {
+        let base = TrainingConfig::cpu_small();
+        assert!(base.training_differences(&base.clone()).is_empty());
+        // Model keys are the checkpoint's own shape, checked when it loads: not listed here.
+        let other_model = base.clone().with_overrides(&["use_mask=false"]).unwrap();
+        assert!(base.training_differences(&other_model).is_empty());
+        let asked = base.clone().with_overrides(&["learning_rate=5e-4", "cosine_decay=true"]).unwrap();
+        assert_eq!(
+            base.training_differences(&asked),
+            ["learning_rate 0.001 (asked: 0.0005)", "cosine_decay false (asked: true)"]
+        );
     }
 
     #[test]
