@@ -240,3 +240,65 @@ fn hundreds_of_parts_keep_their_own_poses_and_colours_across_batches() {
     }
     assert_eq!(checked, 5);
 }
+
+#[test]
+fn several_worlds_in_one_frame_give_each_world_its_own_images() {
+    // Two scenes with their blocks in different places, and the wrist camera seeing the robot.
+    let a = scenarios::render_scene(0).unwrap();
+    let mut b = SceneBuilder::new(scenarios::render_scene(1).unwrap());
+    let mut moved = b.arm_q().to_vec();
+    moved[0] += 0.4;
+    moved[2] -= 0.3;
+    b.set_arm_configuration(&moved);
+    let b = b.finish();
+    let cams = rlbench_cameras(128, 128);
+    let alone_a = render(&a, &cams);
+    let alone_b = render(&b, &cams);
+    assert_ne!(alone_a[0].rgb, alone_b[0].rgb, "the two scenes must differ for this test to mean anything");
+
+    // Three frames' worth of slots, and a world given twice: each copy in its own slots.
+    let mut shared = Renderer::new(128, 128, 12).expect("a wgpu adapter (mesa-vulkan-drivers)");
+    for order in [[&a, &b, &a], [&b, &a, &b]] {
+        let frame: Vec<(&World, &[CameraSpec])> = order.iter().map(|w| (*w, cams.as_slice())).collect();
+        let images = shared.render_worlds(&frame).unwrap();
+        assert_eq!(images.len(), 3);
+        for (world, views) in order.iter().zip(&images) {
+            let alone = if std::ptr::eq(*world, &a) { &alone_a } else { &alone_b };
+            assert_eq!(views.len(), cams.len());
+            for (got, want) in views.iter().zip(alone.iter()) {
+                assert_eq!(got.name, want.name);
+                assert_eq!(got.pose, want.pose, "{}", got.name);
+                // The same triangles at another atlas offset: interpolated shading may round a
+                // channel to the next level on a few pixels, nothing more.
+                let rgb_off: Vec<i32> = got
+                    .rgb
+                    .iter()
+                    .zip(&want.rgb)
+                    .map(|(x, y)| (*x as i32 - *y as i32).abs())
+                    .filter(|d| *d > 0)
+                    .collect();
+                assert!(
+                    rgb_off.iter().all(|d| *d <= 1) && rgb_off.len() * 1000 <= got.rgb.len(),
+                    "{}: {} rgb values differ from its own frame, by up to {:?}",
+                    got.name,
+                    rgb_off.len(),
+                    rgb_off.iter().max()
+                );
+                let depth_off = got.depth.iter().zip(&want.depth).filter(|(x, y)| (**x - **y).abs() > 1e-4).count();
+                assert_eq!(depth_off, 0, "{}: depth values that differ from its own frame", got.name);
+            }
+        }
+    }
+
+    // A world with no cameras takes no slots; the next world's images are still its own.
+    let none: &[CameraSpec] = &[];
+    let images = shared.render_worlds(&[(&a, none), (&b, cams.as_slice())]).unwrap();
+    assert!(images[0].is_empty());
+    assert_eq!(images[1][3].depth, alone_b[3].depth);
+    assert!(shared.render_worlds(&[]).unwrap().is_empty());
+
+    // More cameras than slots is refused, naming both counts.
+    let frame: Vec<(&World, &[CameraSpec])> = (0..4).map(|_| (&a, cams.as_slice())).collect();
+    let err = shared.render_worlds(&frame).unwrap_err().to_string();
+    assert!(err.contains("16 cameras") && err.contains("12 slots"), "{err}");
+}

@@ -1,5 +1,6 @@
 //! `kt bench world`: timings of the world's hot paths, printed as a table.
 
+use crate::camera::CameraSpec;
 use crate::execute::Motion;
 use crate::math::{DPose3, DVec3};
 use crate::scenarios;
@@ -208,11 +209,16 @@ pub fn render_benchmarks(size: u32, frames: usize) -> Result<Vec<BenchRow>, Box<
     }];
     // Each frame after a physics step, as an episode renders; only the rendering is timed.
     let mut times = Vec::with_capacity(frames.max(1));
+    let mut stages: [Vec<f64>; 3] = Default::default();
     for _ in 0..frames.max(1) {
         world.step()?;
         let t = Instant::now();
         images = renderer.render(&world, &cameras)?;
         times.push(t.elapsed().as_secs_f64());
+        let s = renderer.last_frame_stages();
+        for (list, d) in stages.iter_mut().zip([s.submit, s.wait, s.convert]) {
+            list.push(d.as_secs_f64());
+        }
     }
     let n = times.len();
     let frame = Timings::of(times);
@@ -225,6 +231,49 @@ pub fn render_benchmarks(size: u32, frames: usize) -> Result<Vec<BenchRow>, Box<
             frame.mean * 1e3
         ),
     });
+    for (list, (name, what)) in stages.into_iter().zip([
+        ("submit", "poses and camera matrices written, the pass encoded and submitted"),
+        ("wait", "drawing and the copies to the readback buffer (the CPU's work on a software adapter)"),
+        ("convert", "the mapped readback into RGB8 and metric depth images"),
+    ]) {
+        let t = Timings::of(list);
+        rows.push(BenchRow {
+            name: format!("  frame stage: {name}"),
+            value: format!("{:.2} ms", t.median * 1e3),
+            detail: format!("median; mean {:.2} ms; {what}", t.mean * 1e3),
+        });
+    }
+    // Several worlds in one frame (one pass, one readback), as a pool of environments could
+    // share a renderer: the cost per world of the four views.
+    for worlds_per_frame in [2usize, 4, 8] {
+        let mut worlds = (0..worlds_per_frame as u64).map(scenarios::render_scene).collect::<Result<Vec<_>, _>>()?;
+        let mut shared = Renderer::new(size, size, (cameras.len() * worlds_per_frame) as u32)?;
+        fn frame_of<'a>(worlds: &'a [World], cameras: &'a [CameraSpec]) -> Vec<(&'a World, &'a [CameraSpec])> {
+            worlds.iter().map(|w| (w, cameras)).collect()
+        }
+        shared.render_worlds(&frame_of(&worlds, &cameras))?;
+        let mut times = Vec::new();
+        for _ in 0..(frames / worlds_per_frame).max(3) {
+            for w in &mut worlds {
+                w.step()?;
+            }
+            let t = Instant::now();
+            shared.render_worlds(&frame_of(&worlds, &cameras))?;
+            times.push(t.elapsed().as_secs_f64());
+        }
+        let n = times.len();
+        let frame = Timings::of(times);
+        rows.push(BenchRow {
+            name: format!("{worlds_per_frame} worlds x 4 views in one frame, per world"),
+            value: format!("{:.2} ms", frame.median * 1e3 / worlds_per_frame as f64),
+            detail: format!(
+                "median of {n} frames of {:.2} ms; min {:.2} ms; one pass and one readback for {} views",
+                frame.median * 1e3,
+                frame.min * 1e3,
+                cameras.len() * worlds_per_frame
+            ),
+        });
+    }
     let t = Instant::now();
     let mut cloud = PointCloud::default();
     for _ in 0..frames {

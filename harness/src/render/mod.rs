@@ -5,7 +5,9 @@
 //! writes only the model matrices and camera matrices. Every vertex carries the index of its
 //! part (one link visual, object part or fixture), whose pose and colour the shader looks up,
 //! so a camera draws up to 128 parts in one or two draw calls (outward-wound, two-sided): on a
-//! software rasteriser each draw call has a fixed cost.
+//! software rasteriser each draw call has a fixed cost. Several worlds can share one
+//! frame ([`Renderer::render_worlds`]): their cameras take consecutive atlas slots, so the
+//! fixed cost of a submission and a readback is paid once for all of them.
 
 mod mesh;
 
@@ -17,6 +19,7 @@ use crate::geometry::Geometry;
 use crate::math::{DMat3, DPose3};
 use crate::world::World;
 use std::fmt;
+use std::time::{Duration, Instant};
 use wgpu::util::DeviceExt;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -45,6 +48,18 @@ pub struct CameraImage {
     pub pose: DPose3,
     pub near: f64,
     pub far: f64,
+}
+
+/// Where the host's time went in the last frame, by the host's clock.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FrameStages {
+    /// Poses and camera matrices written, the pass encoded and submitted.
+    pub submit: Duration,
+    /// Waiting for the adapter: drawing and the copies into the readback buffer (on a
+    /// software adapter this is the CPU's rasterisation).
+    pub wait: Duration,
+    /// The mapped readback turned into RGB8 and metric depth images.
+    pub convert: Duration,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -105,7 +120,9 @@ pub struct Renderer {
     depth_test: wgpu::Texture,
     readback: wgpu::Buffer,
     row_bytes: u32,
-    scene: Option<GpuScene>,
+    /// The geometry of the worlds the last frame drew, uploaded once per world.
+    scenes: Vec<GpuScene>,
+    stages: FrameStages,
 }
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -119,6 +136,12 @@ const MODEL_UNIFORM_BYTES: u64 = 64 + 16;
 const PARTS_PER_BATCH: usize = 128;
 const MODEL_BATCH_BYTES: u64 = PARTS_PER_BATCH as u64 * MODEL_UNIFORM_BYTES;
 const BACKGROUND: wgpu::Color = wgpu::Color { r: 0.0, g: 0.0, b: 0.0, a: 1.0 };
+
+/// What identifies a world's uploaded geometry: the world, and its count of objects and
+/// fixtures (a task's reset adds them to the same world).
+fn scene_key(world: &World) -> (u64, usize) {
+    (world.id(), world.objects.len() + world.statics().len())
+}
 
 fn align(v: u64, a: u64) -> u64 {
     v.div_ceil(a) * a
@@ -324,7 +347,8 @@ impl Renderer {
             depth_test,
             readback,
             row_bytes,
-            scene: None,
+            scenes: Vec::new(),
+            stages: FrameStages::default(),
         })
     }
 
@@ -343,11 +367,38 @@ impl Renderer {
     }
 
     /// Uploads the world's geometry unless this world's geometry is already on the GPU.
-    fn ensure_scene(&mut self, world: &World) {
-        let key = (world.id(), world.objects.len() + world.statics().len());
-        if self.scene.as_ref().is_some_and(|s| s.key == key) {
-            return;
+    /// How long the last frame's stages took.
+    pub fn last_frame_stages(&self) -> FrameStages {
+        self.stages
+    }
+
+    /// Which uploaded scene each world draws with: those of the last frame are reused and the
+    /// others uploaded; a scene no world of this frame uses is dropped.
+    fn prepare_scenes(&mut self, worlds: &[&World]) -> Vec<usize> {
+        let mut previous = std::mem::take(&mut self.scenes);
+        let mut kept: Vec<GpuScene> = Vec::new();
+        let mut index = Vec::with_capacity(worlds.len());
+        for world in worlds {
+            let key = scene_key(world);
+            let i = match kept.iter().position(|s| s.key == key) {
+                Some(i) => i,
+                None => {
+                    let scene = match previous.iter().position(|s| s.key == key) {
+                        Some(j) => previous.swap_remove(j),
+                        None => self.upload_scene(world),
+                    };
+                    kept.push(scene);
+                    kept.len() - 1
+                }
+            };
+            index.push(i);
         }
+        self.scenes = kept;
+        index
+    }
+
+    fn upload_scene(&self, world: &World) -> GpuScene {
+        let key = scene_key(world);
         let mut parts = Vec::new();
         // Per part: its distinct vertices, its triangles' indices into them, whether culled.
         let mut meshes: Vec<(Vec<Vertex>, Vec<u32>, bool)> = Vec::new();
@@ -425,43 +476,68 @@ impl Renderer {
                 }),
             }],
         });
-        self.scene =
-            Some(GpuScene { key, vertices: vertex_buffer, indices: index_buffer, parts, batches, models, model_group });
+        GpuScene { key, vertices: vertex_buffer, indices: index_buffer, parts, batches, models, model_group }
     }
 
     /// Renders every camera of `cameras` (at most `slots`, each of the renderer's size).
     pub fn render(&mut self, world: &World, cameras: &[CameraSpec]) -> Result<Vec<CameraImage>, RenderError> {
-        if cameras.len() > self.slots as usize {
-            return Err(RenderError(format!("{} cameras but the renderer has {} slots", cameras.len(), self.slots)));
+        let mut images = self.render_worlds(&[(world, cameras)])?;
+        Ok(images.pop().unwrap_or_default())
+    }
+
+    /// Renders several worlds in one frame: world i's cameras, in order, take the atlas slots
+    /// after world i-1's, so all of them (at most `slots` together) are drawn in one pass and
+    /// read back in one copy. The images of each world, in the order given, are those
+    /// [`Renderer::render`] would give it alone. A world may appear more than once.
+    pub fn render_worlds(&mut self, frames: &[(&World, &[CameraSpec])]) -> Result<Vec<Vec<CameraImage>>, RenderError> {
+        let total: usize = frames.iter().map(|(_, c)| c.len()).sum();
+        if total > self.slots as usize {
+            return Err(RenderError(format!("{total} cameras but the renderer has {} slots", self.slots)));
         }
-        if let Some(c) = cameras.iter().find(|c| c.width != self.width || c.height != self.height) {
+        if let Some(c) =
+            frames.iter().flat_map(|(_, c)| c.iter()).find(|c| c.width != self.width || c.height != self.height)
+        {
             return Err(RenderError(format!(
                 "camera \"{}\" is {}x{} but the renderer draws {}x{}",
                 c.name, c.width, c.height, self.width, self.height
             )));
         }
-        self.ensure_scene(world);
-        let scene = self.scene.as_ref().expect("scene uploaded");
-
-        // Per frame: only poses change.
-        let links = world.link_poses();
-        // Part i's pose and colour at byte i * 80: batch b's array starts at b * 10 KiB.
-        let mut model_bytes = vec![0u8; MODEL_BATCH_BYTES as usize * scene.batches.len().max(1)];
-        for (i, d) in scene.parts.iter().enumerate() {
-            let body = match d.source {
-                Source::Link(l) => links[l],
-                Source::Object(o) => world.object_pose(o),
-                Source::Static(_) => DPose3::IDENTITY,
-            };
-            let m = (body * d.local).to_mat4().as_mat4();
-            let off = i * MODEL_UNIFORM_BYTES as usize;
-            model_bytes[off..off + 64].copy_from_slice(bytemuck::cast_slice(&m.to_cols_array()));
-            model_bytes[off + 64..off + 80].copy_from_slice(bytemuck::cast_slice(&d.color));
+        if total == 0 {
+            return Ok(frames.iter().map(|_| Vec::new()).collect());
         }
-        self.queue.write_buffer(&scene.models, 0, &model_bytes);
+        let started = Instant::now();
+        let worlds: Vec<&World> = frames.iter().map(|(w, _)| *w).collect();
+        let scene_of = self.prepare_scenes(&worlds);
 
-        let mut poses = Vec::new();
-        for (k, cam) in cameras.iter().enumerate() {
+        // Per frame: only poses change. A scene drawn by several worlds of this frame would
+        // need one model array per world: such worlds are the same world, with the same poses.
+        let mut written = vec![false; self.scenes.len()];
+        for (w, world) in worlds.iter().enumerate() {
+            let s = scene_of[w];
+            if std::mem::replace(&mut written[s], true) {
+                continue;
+            }
+            let scene = &self.scenes[s];
+            let links = world.link_poses();
+            // Part i's pose and colour at byte i * 80: batch b's array starts at b * 10 KiB.
+            let mut model_bytes = vec![0u8; MODEL_BATCH_BYTES as usize * scene.batches.len().max(1)];
+            for (i, d) in scene.parts.iter().enumerate() {
+                let body = match d.source {
+                    Source::Link(l) => links[l],
+                    Source::Object(o) => world.object_pose(o),
+                    Source::Static(_) => DPose3::IDENTITY,
+                };
+                let m = (body * d.local).to_mat4().as_mat4();
+                let off = i * MODEL_UNIFORM_BYTES as usize;
+                model_bytes[off..off + 64].copy_from_slice(bytemuck::cast_slice(&m.to_cols_array()));
+                model_bytes[off + 64..off + 80].copy_from_slice(bytemuck::cast_slice(&d.color));
+            }
+            self.queue.write_buffer(&scene.models, 0, &model_bytes);
+        }
+
+        // Camera j of world w at slot first[w] + j.
+        let mut poses = Vec::with_capacity(total);
+        for (k, (cam, world)) in frames.iter().flat_map(|(w, c)| c.iter().map(move |c| (c, *w))).enumerate() {
             let pose = cam.pose(world);
             poses.push(pose);
             let view = pose.inverse().to_mat4();
@@ -515,25 +591,31 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_vertex_buffer(0, scene.vertices.slice(..));
-            pass.set_index_buffer(scene.indices.slice(..), wgpu::IndexFormat::Uint32);
-            for k in 0..cameras.len() {
-                let x = (k as u32 * self.width) as f32;
-                pass.set_viewport(x, 0.0, self.width as f32, self.height as f32, 0.0, 1.0);
-                pass.set_scissor_rect(k as u32 * self.width, 0, self.width, self.height);
-                pass.set_bind_group(0, &self.cameras[k].1, &[]);
-                for (b, batch) in scene.batches.iter().enumerate() {
-                    pass.set_bind_group(1, &scene.model_group, &[(b as u64 * MODEL_BATCH_BYTES) as u32]);
-                    for (pipeline, range) in [(&self.culled, &batch.culled), (&self.two_sided, &batch.two_sided)] {
-                        if !range.is_empty() {
-                            pass.set_pipeline(pipeline);
-                            pass.draw_indexed(range.clone(), 0, 0..1);
+            let mut k = 0u32;
+            for (w, (_, cameras)) in frames.iter().enumerate() {
+                let scene = &self.scenes[scene_of[w]];
+                pass.set_vertex_buffer(0, scene.vertices.slice(..));
+                pass.set_index_buffer(scene.indices.slice(..), wgpu::IndexFormat::Uint32);
+                for _ in cameras.iter() {
+                    let x = (k * self.width) as f32;
+                    pass.set_viewport(x, 0.0, self.width as f32, self.height as f32, 0.0, 1.0);
+                    pass.set_scissor_rect(k * self.width, 0, self.width, self.height);
+                    pass.set_bind_group(0, &self.cameras[k as usize].1, &[]);
+                    for (b, batch) in scene.batches.iter().enumerate() {
+                        pass.set_bind_group(1, &scene.model_group, &[(b as u64 * MODEL_BATCH_BYTES) as u32]);
+                        for (pipeline, range) in [(&self.culled, &batch.culled), (&self.two_sided, &batch.two_sided)] {
+                            if !range.is_empty() {
+                                pass.set_pipeline(pipeline);
+                                pass.draw_indexed(range.clone(), 0, 0..1);
+                            }
                         }
                     }
+                    k += 1;
                 }
             }
         }
-        let extent = wgpu::Extent3d { width: self.width * self.slots, height: self.height, depth_or_array_layers: 1 };
+        // Only the slots drawn are copied back.
+        let extent = wgpu::Extent3d { width: self.width * total as u32, height: self.height, depth_or_array_layers: 1 };
         for (i, tex) in [&self.color, &self.depth_value].into_iter().enumerate() {
             encoder.copy_texture_to_buffer(
                 tex.as_image_copy(),
@@ -549,6 +631,7 @@ impl Renderer {
             );
         }
         self.queue.submit([encoder.finish()]);
+        let submitted = Instant::now();
         let (tx, rx) = std::sync::mpsc::channel();
         self.readback.map_async(wgpu::MapMode::Read, .., move |r| {
             let _ = tx.send(r);
@@ -559,13 +642,17 @@ impl Renderer {
         rx.recv()
             .map_err(|e| RenderError(format!("readback: {e}")))?
             .map_err(|e| RenderError(format!("readback: {e}")))?;
+        let mapped = Instant::now();
         let images = {
             let data = self.readback.get_mapped_range(..).map_err(|e| RenderError(format!("readback: {e}")))?;
             let plane = self.row_bytes as usize * self.height as usize;
-            cameras
-                .iter()
-                .enumerate()
-                .map(|(k, cam)| {
+            let mut slot = 0usize;
+            let mut images = Vec::with_capacity(frames.len());
+            for (_, cameras) in frames {
+                let mut views = Vec::with_capacity(cameras.len());
+                for cam in cameras.iter() {
+                    let k = slot;
+                    slot += 1;
                     let n = cam.pixels();
                     let mut rgb = Vec::with_capacity(n * 3);
                     let mut depth = Vec::with_capacity(n);
@@ -581,7 +668,7 @@ impl Renderer {
                         let bits: &[u32] = bytemuck::cast_slice(&data[plane + span.start..plane + span.end]);
                         depth.extend(bits.iter().map(|&b| if b == 0 { far } else { f32::from_bits(b) }));
                     }
-                    CameraImage {
+                    views.push(CameraImage {
                         name: cam.name.clone(),
                         width: cam.width,
                         height: cam.height,
@@ -591,11 +678,15 @@ impl Renderer {
                         pose: poses[k],
                         near: cam.near,
                         far: cam.far,
-                    }
-                })
-                .collect()
+                    });
+                }
+                images.push(views);
+            }
+            images
         };
         self.readback.unmap();
+        let done = Instant::now();
+        self.stages = FrameStages { submit: submitted - started, wait: mapped - submitted, convert: done - mapped };
         Ok(images)
     }
 }
