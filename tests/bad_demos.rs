@@ -1,6 +1,9 @@
 //! Damaged and mismatched demo files: a flipped bit is refused, never trained on; a demo of
 //! another task or split is refused; one bad file can be skipped without losing the others.
 
+mod common;
+use common::Scratch;
+
 use harness::demo::{
     parse_episode, read_episode, record_episode, write_mcap, DemoConfig, Episode, Expected, SampleStream, Split,
 };
@@ -8,11 +11,8 @@ use harness::render::Renderer;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("kt-bad-demos-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> Scratch {
+    Scratch::new(&format!("kt-bad-demos-{name}"))
 }
 
 /// One recorded push_buttons demo (train split), written once per test process.
@@ -24,7 +24,7 @@ fn recorded() -> &'static (PathBuf, Vec<u8>) {
         let ep =
             record_episode(task, 3, 0, Split::Train, &DemoConfig { image_size: 64, dense_every: 4 }, &mut r).unwrap();
         assert!(ep.success, "{:?}", ep.failure);
-        let path = scratch("recorded").join("train_0000_v0_seed_3.mcap");
+        let path = scratch("recorded").keep().join("train_0000_v0_seed_3.mcap");
         write_mcap(&ep, "test", &path).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         (path, bytes)

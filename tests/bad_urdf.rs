@@ -1,15 +1,15 @@
 //! Bad URDF and mesh input: every number checked for finiteness and range, sizes bounded
 //! before anything is allocated, and every refusal naming the file, the element and the line.
 
+mod common;
+use common::Scratch;
+
 use harness::geometry::Geometry;
 use harness::urdf::{load_urdf, load_urdf_str, LoadOptions};
 use std::path::{Path, PathBuf};
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("kt-bad-urdf-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> Scratch {
+    Scratch::new(&format!("kt-bad-urdf-{name}"))
 }
 
 fn error_of(text: &str) -> String {

@@ -1,5 +1,8 @@
 //! The `kt` command line, run as a user would.
 
+mod common;
+use common::Scratch;
+
 use std::process::Command;
 
 fn kt(args: &[&str]) -> (i32, String, String) {
@@ -96,8 +99,7 @@ fn pick_demo_succeeds() {
 
 #[test]
 fn demos_skip_what_exists_and_clean_partial_files() {
-    let out = std::env::temp_dir().join(format!("kt-cli-demos-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    let out = Scratch::absent("kt-cli-demos");
     let args = [
         "demos",
         "--task",
@@ -150,9 +152,7 @@ fn tree(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
 fn an_installed_kt_finds_its_scenes_without_the_source_tree() {
     // A copy of the program in a folder of its own, run from elsewhere, with no KT_SCENES: it
     // falls back to the scenes embedded at build time.
-    let dir = std::env::temp_dir().join(format!("kt-installed-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::new("kt-installed");
     let exe = dir.join("kt");
     std::fs::copy(env!("CARGO_BIN_EXE_kt"), &exe).unwrap();
     let out = output_of_copied(
@@ -173,12 +173,11 @@ fn an_installed_kt_finds_its_scenes_without_the_source_tree() {
     let out = output_of_copied(Command::new(&exe).args(["robot"]).env_remove("KT_SCENES"));
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("ur5.urdf"), "{}", String::from_utf8_lossy(&out.stderr));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn bad_counts_and_task_lists_are_refused_by_name() {
-    let out = std::env::temp_dir().join(format!("kt-cli-flags-{}", std::process::id()));
+    let out = Scratch::absent("kt-cli-flags");
     let o = out.to_str().unwrap();
     for (args, expected) in [
         (
@@ -212,8 +211,7 @@ fn bad_counts_and_task_lists_are_refused_by_name() {
 
 #[test]
 fn per_task_checkpoints_give_one_table_through_the_manifest() {
-    let root = std::env::temp_dir().join(format!("kt-cli-manifest-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
+    let root = Scratch::new("kt-cli-manifest");
     let demos = root.join("demos");
     let ckpt = root.join("ckpt");
     let d = demos.to_str().unwrap();

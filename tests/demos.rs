@@ -1,6 +1,9 @@
 //! Demo recording: MCAP round trip, damaged files, the reference Python reader, determinism,
 //! keyframe discovery, and resetting test episodes from their recorded seed.
 
+mod common;
+use common::Scratch;
+
 use harness::demo::keyframes::{discover, STOPPED_VELOCITY};
 use harness::demo::{
     play_script, read_episode, record_episode, write_mcap, DemoConfig, RecordedEpisode, SampleStream, Split,
@@ -22,11 +25,8 @@ fn record(task: &str, seed: u64, split: Split) -> RecordedEpisode {
     record_episode(t, seed, 0, split, &DemoConfig::default(), r).unwrap()
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("kt-demos-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> Scratch {
+    Scratch::new(&format!("kt-demos-{name}"))
 }
 
 fn written(task: &str, seed: u64, split: Split, dir: &Path) -> (RecordedEpisode, PathBuf) {

@@ -1,17 +1,18 @@
 //! Evaluation: the oracle and random baselines, shards, crashes, and resuming.
 
+mod common;
+use common::Scratch;
+
 use harness::eval::{
     merge, run_batch, BatchOptions, PolicyFactory, RandomPolicy, RunInfo, ScriptedPolicy, Shard, Summary,
 };
 use harness::policy::Policy;
 use harness::task::{Task, TaskInstance};
-use std::path::PathBuf;
 use std::sync::Arc;
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("kt-eval-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+/// A path for a run's output folder, not yet made.
+fn scratch(name: &str) -> Scratch {
+    Scratch::absent(&format!("kt-eval-{name}"))
 }
 
 fn info(policy: &str, tasks: &[Arc<dyn Task>], episodes: u64) -> RunInfo {
@@ -171,7 +172,7 @@ fn runs_of_different_tasks_merge_into_one_table() {
 
 /// A scripted run of 3 push_buttons episodes in a fresh folder: its tasks, the folder, its
 /// episodes.jsonl and that file's text.
-fn three_push_buttons_episodes(name: &str) -> (Vec<Arc<dyn Task>>, std::path::PathBuf, std::path::PathBuf, String) {
+fn three_push_buttons_episodes(name: &str) -> (Vec<Arc<dyn Task>>, Scratch, std::path::PathBuf, String) {
     let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
     let out = scratch(name);
     run(&scripted, &tasks, 3, None, false, &out);

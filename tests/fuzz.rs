@@ -9,6 +9,9 @@
 //! `FUZZ_LAST=FILE` the episode target writes each input to FILE first, so an abort, which no
 //! test harness can catch, leaves the input that caused it.
 
+mod common;
+use common::Scratch;
+
 use harness::demo::{parse_episode, record_episode, write_mcap, DemoConfig, Split};
 use harness::geometry::Geometry;
 use harness::urdf::{load_urdf, load_urdf_str, LoadOptions};
@@ -155,11 +158,8 @@ fn fuzz_the_urdf_loader() {
     .unwrap();
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("kt-fuzz-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> Scratch {
+    Scratch::new(&format!("kt-fuzz-{name}"))
 }
 
 fn binary_stl(n: u32) -> Vec<u8> {
@@ -215,7 +215,7 @@ fn recorded() -> &'static (PathBuf, Vec<u8>) {
         let task = tasks::by_name("push_buttons").unwrap();
         let ep =
             record_episode(task, 5, 0, Split::Train, &DemoConfig { image_size: 32, dense_every: 8 }, &mut r).unwrap();
-        let path = scratch("mcap").join("seed.mcap");
+        let path = scratch("mcap").keep().join("seed.mcap");
         write_mcap(&ep, "test", &path).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         (path, bytes)

@@ -1,15 +1,15 @@
 //! URDF loading: user files with meshes and package:// URIs, and clear errors on bad input.
 
+mod common;
+use common::Scratch;
+
 use harness::geometry::Geometry;
 use harness::model::JointKind;
 use harness::urdf::{load_urdf, load_urdf_str, LoadOptions};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("kt-urdf-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> Scratch {
+    Scratch::new(&format!("kt-urdf-{name}"))
 }
 
 const CUBE_STL: &str = "solid cube

@@ -223,8 +223,8 @@ mod tests {
 
     #[test]
     fn rows_read_back_and_a_resume_drops_steps_past_the_checkpoint() {
-        let dir = std::env::temp_dir().join(format!("kt-curves-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let tmp = tempfile::Builder::new().prefix("kt-curves-").tempdir().unwrap();
+        let dir = tmp.path().join("ckpt");
         let mut c = Curves::open(&dir, 2, 0).unwrap();
         for s in 1..=30 {
             c.push(row(s, s % 10 == 0));

@@ -100,16 +100,16 @@ pub fn resolve(root: &Path, task: &str) -> Result<PathBuf, String> {
 mod tests {
     use super::*;
 
-    fn scratch(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("kt-manifest-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
+    /// A new empty folder, and the guard that removes it when the test ends.
+    fn scratch(name: &str) -> (tempfile::TempDir, PathBuf) {
+        let d = tempfile::Builder::new().prefix(&format!("kt-manifest-{name}-")).tempdir().unwrap();
+        let path = d.path().to_path_buf();
+        (d, path)
     }
 
     #[test]
     fn recording_two_tasks_keeps_both_and_resolves_each() {
-        let root = scratch("two");
+        let (_tmp, root) = scratch("two");
         assert_eq!(record(&root.join("a_run"), "open_drawer").unwrap(), Some(root.join(MANIFEST)));
         record(&root.join("b_run"), "close_jar").unwrap();
         // Retraining a task into another folder moves its entry.
@@ -124,7 +124,7 @@ mod tests {
 
     #[test]
     fn concurrent_recordings_lose_no_entry() {
-        let root = scratch("concurrent");
+        let (_tmp, root) = scratch("concurrent");
         let tasks: Vec<String> = (0..16).map(|i| format!("task{i}")).collect();
         std::thread::scope(|s| {
             for t in &tasks {
@@ -138,7 +138,7 @@ mod tests {
 
     #[test]
     fn without_a_manifest_the_task_folder_or_the_root_is_used() {
-        let root = scratch("none");
+        let (_tmp, root) = scratch("none");
         assert_eq!(resolve(&root, "open_drawer").unwrap(), root);
         std::fs::create_dir_all(root.join("open_drawer")).unwrap();
         std::fs::write(root.join("open_drawer/config.json"), "{}").unwrap();
@@ -149,7 +149,7 @@ mod tests {
 
     #[test]
     fn a_bad_manifest_is_refused_and_kept() {
-        let root = scratch("bad");
+        let (_tmp, root) = scratch("bad");
         std::fs::write(root.join(MANIFEST), "{\"checkpoints\": {\"open_drawer\": 3}}").unwrap();
         let e = record(&root.join("x"), "close_jar").unwrap_err();
         assert!(e.contains(MANIFEST) && e.contains("not a checkpoint manifest"), "{e}");

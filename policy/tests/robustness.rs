@@ -2,10 +2,15 @@
 //! diverged run that keeps its last good checkpoint, and resumed training that reproduces an
 //! uninterrupted run bit for bit.
 
+// The scratch folders of the workspace's own tests.
+#[path = "../../tests/common/mod.rs"]
+mod common;
+use common::Scratch;
+
 use burn::config::Config;
 use policy::fit::{batch_for_step, fit};
 use policy::{synthetic_sample, KeyframeTransporterConfig, TrainingConfig, Transporter};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 fn tiny_model() -> KeyframeTransporterConfig {
     KeyframeTransporterConfig::new(2, 16, 5, 0, 8, vec![8, 16]).with_head_hidden(32)
@@ -15,11 +20,8 @@ fn tiny() -> TrainingConfig {
     TrainingConfig::new(tiny_model()).with_learning_rate(3e-3)
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("kt-policy-robust-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> Scratch {
+    Scratch::new(&format!("kt-policy-robust-{name}"))
 }
 
 fn json_of(c: &TrainingConfig) -> serde_json::Value {

@@ -2,6 +2,11 @@
 //! equivariance of the correlation, coarse-to-fine against dense scoring, training on synthetic
 //! problems, and checkpoints.
 
+// The scratch folders of the workspace's own tests.
+#[path = "../../tests/common/mod.rs"]
+mod common;
+use common::Scratch;
+
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
 use policy::model::{correlate_dense, correlate_window, rotate_kernels, WINDOW};
@@ -309,7 +314,7 @@ fn training_on_8_synthetic_samples_reaches_full_accuracy() {
 
 #[test]
 fn checkpoints_round_trip_and_refuse_other_configs() {
-    let dir = std::env::temp_dir().join(format!("kt-ckpt-{}", std::process::id()));
+    let dir = Scratch::absent("kt-ckpt");
     let mut t = Transporter::new(tiny(), 5).unwrap();
     let samples: Vec<_> = (0..2).map(|i| synthetic_sample(&t, 200 + i)).collect();
     t.train_step(&samples);
@@ -339,7 +344,7 @@ fn checkpoints_round_trip_and_refuse_other_configs() {
 
 #[test]
 fn an_inference_model_loads_only_the_weights_and_chooses_what_its_trainer_chooses() {
-    let dir = std::env::temp_dir().join(format!("kt-infer-{}", std::process::id()));
+    let dir = Scratch::absent("kt-infer");
     let mut t = Transporter::new(tiny(), 6).unwrap();
     let samples: Vec<_> = (0..3).map(|i| synthetic_sample(&t, 300 + i)).collect();
     t.train_step(&samples);
@@ -367,7 +372,6 @@ fn an_inference_model_loads_only_the_weights_and_chooses_what_its_trainer_choose
     std::fs::write(&opt, bytes).unwrap();
     let err = policy::InferenceModel::load(&dir, None).err().unwrap().to_string();
     assert!(err.contains("optimizer.bpk") && err.contains("checksum"), "{err}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
