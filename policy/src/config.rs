@@ -307,16 +307,11 @@ impl TrainingConfig {
     /// training config, so a different learning rate or schedule asked for on resume would
     /// otherwise be dropped without a word.
     pub fn training_differences(&self, asked: &TrainingConfig) -> Vec<String> {
-        let (mine, theirs) = (serde_json::to_value(self), serde_json::to_value(asked));
-        let (Ok(serde_json::Value::Object(mine)), Ok(serde_json::Value::Object(theirs))) = (mine, theirs) else {
-            unreachable!("a config serializes to an object");
-        };
+        let mine = serde_json::to_value(self).expect("a config serializes");
+        let theirs = serde_json::to_value(asked).expect("a config serializes");
         names(&TRAINING_KEYS)
-            .filter(|k| mine.get(*k) != theirs.get(*k))
-            .map(|k| {
-                let show = |v: Option<&serde_json::Value>| v.map(ToString::to_string).unwrap_or_else(|| "unset".into());
-                format!("{k} {} (asked: {})", show(mine.get(k)), show(theirs.get(k)))
-            })
+            .filter(|k| mine[*k] != theirs[*k])
+            .map(|k| format!("{k} {} (asked: {})", mine[k], theirs[k]))
             .collect()
     }
 

@@ -288,7 +288,7 @@ impl LineTiles {
         // At least MIN_TILES tiles where there are lines enough, so that a correlation of one
         // sample's small grid (6^3 or 12^3 scores from thousands of im2col rows) keeps every
         // core busy.
-        let lines_per_tile = (cells_per_tile / ow.max(1)).max(1).min((od * oh).div_ceil(MIN_TILES)).max(1);
+        let lines_per_tile = (cells_per_tile / ow.max(1)).min((od * oh).div_ceil(MIN_TILES)).max(1);
         Self { lines_per_tile, per_item: (od * oh).div_ceil(lines_per_tile), out, rows }
     }
 
