@@ -124,3 +124,32 @@ fn a_monitor_can_stop_a_motion() {
     assert_eq!(r.outcome, Outcome::Stopped);
     assert_eq!(r.steps, 10);
 }
+
+#[test]
+fn an_object_off_the_table_stays_on_the_floor_far_from_it() {
+    // Knocked off the table, a bottle on its side rolls on (rapier has no rolling resistance):
+    // metres from the table it must still lie on the floor, not fall past its edge until the
+    // run-away check ends the episode as a physics instability.
+    use harness::math::{DPose3, DVec3};
+    use harness::world::{ObjectSpec, World};
+    let mut scene = harness::scene::SceneBuilder::new(World::with_default_robot(0).unwrap());
+    let half = DVec3::splat(0.02);
+    let spots = [DVec3::new(1.5, 0.0, 0.3), DVec3::new(20.0, 0.0, 0.3), DVec3::new(-3.0, -60.0, 0.3)];
+    let ids: Vec<_> = spots
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            scene.add_object(ObjectSpec::cuboid(&format!("box_{i}"), half, DPose3::from_translation(*p), 0.1, [1.0; 4]))
+        })
+        .collect();
+    let mut world = scene.finish();
+    // Falling from 0.3 m takes 0.25 s; off a floor's edge the fall reaches 25 m/s in 2.6 s.
+    while world.time() < 4.0 {
+        world.step().unwrap_or_else(|e| panic!("at {:.2} s: {e}", world.time()));
+    }
+    for (id, p) in ids.iter().zip(spots) {
+        let at = world.object_pose(*id).translation;
+        assert!((at.z - half.z).abs() < 0.003, "the box dropped at {p:?} is at {at:?}, not resting on the floor");
+        assert!((at.x - p.x).abs() < 0.01 && (at.y - p.y).abs() < 0.01, "the box dropped at {p:?} moved to {at:?}");
+    }
+}

@@ -19,6 +19,11 @@ pub const PAD_FRICTION: f32 = 1.5;
 /// Height of the table top (m), rlbench18.md 1.1.
 pub const TABLE_TOP: f64 = 0.752;
 
+/// Half the side of the floor's collider (m), centred under the robot: as far as an object
+/// may go before the run-away check ([`WorldConfig::max_body_speed`] and 100 m from the
+/// origin) calls it lost.
+pub const FLOOR_HALF_EXTENT: f32 = 100.0;
+
 /// The box a target tool pose must lie in (RLBench's action sanity box, rlbench18.md 1.1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Workspace {
@@ -223,21 +228,27 @@ impl World {
             ColliderBuilder::cuboid(table_half.x, table_half.y, table_half.z).friction(0.8),
             Some(table),
         );
+        // The floor's top at z = 0. Its collider reaches FLOOR_HALF_EXTENT from the middle: an
+        // object knocked off the table goes on lying (or rolling: rapier has no rolling
+        // resistance) on the floor for the rest of the episode, as in RLBench, instead of
+        // rolling off a floor the size of the drawn one and falling until the run-away check
+        // ends the episode as a physics instability. Drawn, it is 10 m square: beyond every
+        // camera's far plane either way.
+        let floor_pose = Vec3::new(-0.2, 0.0, -0.05 - (TABLE_TOP as f32 - table_half.z));
         let floor = physics.insert_collider(
-            ColliderBuilder::cuboid(5.0, 5.0, 0.05).translation(Vec3::new(
-                -0.2,
-                0.0,
-                -0.05 - (TABLE_TOP as f32 - table_half.z),
-            )),
+            ColliderBuilder::cuboid(FLOOR_HALF_EXTENT, FLOOR_HALF_EXTENT, 0.05).translation(floor_pose),
             Some(table),
         );
-        let statics = [(top, [0.62, 0.5, 0.38, 1.0]), (floor, [0.45, 0.45, 0.48, 1.0])]
+        let drawn_floor_half = DVec3::new(5.0, 5.0, 0.05);
+        let statics = [(top, None, [0.62, 0.5, 0.38, 1.0]), (floor, Some(drawn_floor_half), [0.45, 0.45, 0.48, 1.0])]
             .into_iter()
-            .map(|(c, rgba)| {
+            .map(|(c, drawn_half, rgba)| {
                 let col = &physics.colliders[c];
                 let h = col.shape().as_cuboid().expect("table parts are boxes").half_extents;
                 StaticVisual {
-                    geometry: Geometry::Box { half_extents: DVec3::new(h.x as f64, h.y as f64, h.z as f64) },
+                    geometry: Geometry::Box {
+                        half_extents: drawn_half.unwrap_or(DVec3::new(h.x as f64, h.y as f64, h.z as f64)),
+                    },
                     pose: from_pose(col.position()),
                     rgba,
                 }
