@@ -19,7 +19,7 @@ pub const PAD_FRICTION: f32 = 1.5;
 /// Height of the table top (m), rlbench18.md 1.1.
 pub const TABLE_TOP: f64 = 0.752;
 
-/// Half the side of the floor's collider (m), centred under the robot: as far as an object
+/// Half the side of the floor's collider (m), centred on the world's origin: as far as an object
 /// may go before the run-away check ([`WorldConfig::max_body_speed`] and 100 m from the
 /// origin) calls it lost.
 pub const FLOOR_HALF_EXTENT: f32 = 100.0;

@@ -7,7 +7,8 @@
 //! so a camera draws up to 128 parts in one or two draw calls (outward-wound, two-sided): on a
 //! software rasteriser each draw call has a fixed cost. Several worlds can share one
 //! frame ([`Renderer::render_worlds`]): their cameras take consecutive atlas slots, so the
-//! fixed cost of a submission and a readback is paid once for all of them.
+//! fixed cost of a submission and a readback is paid once for all of them (on lavapipe that
+//! cost is small against the drawing: results/speed_render).
 
 mod mesh;
 
@@ -366,7 +367,6 @@ impl Renderer {
         self.info.device_type == wgpu::DeviceType::Cpu
     }
 
-    /// Uploads the world's geometry unless this world's geometry is already on the GPU.
     /// How long the last frame's stages took.
     pub fn last_frame_stages(&self) -> FrameStages {
         self.stages
@@ -397,6 +397,8 @@ impl Renderer {
         index
     }
 
+    /// Uploads the world's geometry: its parts' vertices and indices, and the array of their
+    /// poses and colours that each frame rewrites.
     fn upload_scene(&self, world: &World) -> GpuScene {
         let key = scene_key(world);
         let mut parts = Vec::new();
