@@ -2,6 +2,7 @@
 //! inference and SGD-step times on the backend the build selects.
 
 use crate::config::TrainingConfig;
+use crate::fast_conv::{product_work, ProductWork};
 use crate::train::{backend_name, synthetic_sample, Transporter};
 use harness::bench::{peak_resident_bytes, repeat_times, BenchRow};
 
@@ -71,9 +72,11 @@ pub fn policy_benchmarks(
         });
         progress(&format!("timing SGD steps ({repeats} repeats after a warm-up)"));
         t.train_step(&samples);
+        let before = product_work();
         let step = repeat_times(repeats, |_| {
             t.train_step(&samples);
         });
+        let products = product_work().since(before);
         rows.push(BenchRow {
             name: "inference (one observation)".into(),
             value: format!("{:.1} ms", fwd.median * 1e3),
@@ -89,6 +92,9 @@ pub fn policy_benchmarks(
             value: format!("{:.1} ms", step.median * 1e3),
             detail: format!("median of {repeats}; min {:.1} ms; forward, backward, Adam; {backend}", step.min * 1e3),
         });
+        if let Some(row) = product_row(products, repeats, step.mean) {
+            rows.push(row);
+        }
         if let Some(peak) = peak_resident_bytes() {
             rows.push(BenchRow {
                 name: "peak host memory".into(),
@@ -104,4 +110,27 @@ pub fn policy_benchmarks(
         });
     }
     Ok((rows, burn::module::Module::num_params(&t.model)))
+}
+
+/// The SGD step's matrix products (`products`, summed over `repeats` steps whose mean took
+/// `step_seconds`): their multiply-adds, their rate on one thread, and the share of the step's
+/// thread time they fill. `None` where no product ran (a backend other than Flex).
+fn product_row(products: ProductWork, repeats: usize, step_seconds: f64) -> Option<BenchRow> {
+    if products.multiply_adds == 0 || products.thread_seconds <= 0.0 {
+        return None;
+    }
+    let threads = rayon::current_num_threads();
+    let macs = products.multiply_adds as f64 / repeats as f64;
+    let seconds = products.thread_seconds / repeats as f64;
+    Some(BenchRow {
+        name: "SGD step: matrix products".into(),
+        value: format!("{:.2e} MAC, {:.1} GMAC/s a thread", macs, macs / seconds * 1e-9),
+        detail: format!(
+            "{:.1} ms of thread time a step, {:.0} % of {threads} threads x the mean step; \
+             at that rate on every thread and nothing else, a step would take {:.1} ms",
+            seconds * 1e3,
+            100.0 * seconds / (threads as f64 * step_seconds),
+            seconds / threads as f64 * 1e3
+        ),
+    })
 }

@@ -23,6 +23,8 @@ use burn_backend::ops::ModuleOps;
 use burn_backend::TensorMetadata;
 use burn_flex::{Flex, FlexTensor};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
 
 /// The autodiff backend that `Device::flex().autodiff()` runs (no gradient checkpointing).
 pub(crate) type FlexAutodiff = Autodiff<Flex, NoCheckpointing>;
@@ -227,8 +229,14 @@ fn forward(x: &FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
     let [o, wc, kd, kh, kw] = w.shape().dims::<5>();
     assert_eq!(wc, c, "conv3d: the input has {c} channels, the weight {wc}");
     let [d2, h2, w2] = [d, h, wd].map(|n| n + 2 * padding);
-    assert!(d2 >= kd && h2 >= kh && w2 >= kw, "conv3d: a {kd}x{kh}x{kw} kernel over {d2}x{h2}x{w2} padded cells");
-    let [od, oh, ow] = [d2 + 1 - kd, h2 + 1 - kh, w2 + 1 - kw];
+    // An input without cells gives an output without cells; otherwise the kernel must fit.
+    let empty = d * h * wd == 0;
+    assert!(
+        empty || (d2 >= kd && h2 >= kh && w2 >= kw),
+        "conv3d: a {kd}x{kh}x{kw} kernel over {d2}x{h2}x{w2} padded cells"
+    );
+    let side = |n: usize, padded: usize, k: usize| if n == 0 { 0 } else { (padded + 1).saturating_sub(k) };
+    let [od, oh, ow] = [side(d, d2, kd), side(h, h2, kh), side(wd, w2, kw)];
     let cells = od * oh * ow;
     let rows = c * kd * kh * kw;
     let total = b * o * cells;
@@ -342,6 +350,38 @@ impl<P> View<P> {
     }
 }
 
+/// Multiply-adds of every [`matmul`] since the process started, and the time the calling
+/// threads spent in them (summed over threads): `kt bench policy` reads what one SGD step adds,
+/// to tell the products' own rate from the time the rest of the step takes.
+static PRODUCT_MACS: AtomicU64 = AtomicU64::new(0);
+static PRODUCT_NANOS: AtomicU64 = AtomicU64::new(0);
+
+/// The convolutions' matrix products so far: multiply-adds, and thread-seconds spent in them.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ProductWork {
+    pub multiply_adds: u64,
+    pub thread_seconds: f64,
+}
+
+impl ProductWork {
+    /// What was added between `earlier` and `self`.
+    pub fn since(self, earlier: ProductWork) -> ProductWork {
+        ProductWork {
+            multiply_adds: self.multiply_adds - earlier.multiply_adds,
+            thread_seconds: self.thread_seconds - earlier.thread_seconds,
+        }
+    }
+}
+
+/// The running totals of this module's matrix products (forward convolutions, both gradients,
+/// the correlations: every Flex convolution of the model goes through them).
+pub fn product_work() -> ProductWork {
+    ProductWork {
+        multiply_adds: PRODUCT_MACS.load(Ordering::Relaxed),
+        thread_seconds: PRODUCT_NANOS.load(Ordering::Relaxed) as f64 * 1e-9,
+    }
+}
+
 /// dst [m, n] = lhs [m, k] x rhs [k, n], added to dst's values when `accumulate`; on the calling
 /// thread alone (every caller already runs one rayon task per tile or channel).
 ///
@@ -355,6 +395,9 @@ unsafe fn matmul(
     lhs: View<*const f32>,
     rhs: View<*const f32>,
 ) {
+    // A product here is a tile of hundreds of cells (microseconds or more): two relaxed
+    // atomic adds and a clock read beside it cost nothing measurable.
+    let start = Instant::now();
     gemm::gemm(
         m,
         n,
@@ -375,7 +418,9 @@ unsafe fn matmul(
         false,
         false,
         gemm::Parallelism::None,
-    )
+    );
+    PRODUCT_NANOS.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    PRODUCT_MACS.fetch_add((m * n * k) as u64, Ordering::Relaxed);
 }
 
 /// A pointer shared by the tiles of [`forward`], which write disjoint parts of one buffer.
@@ -621,6 +666,9 @@ mod tests {
             // channels (level 0's correlation), on one batch item of few lines, so that the
             // forward and weight-gradient tiles are cut to MIN_TILES short ones.
             ([1, 2, 6, 5, 7], 5, 5, 2),
+            // Long lines with 3^3 and 5^3 kernels, a batch of 2 and tiles ending mid-slice.
+            ([2, 3, 4, 30, 17], 4, 3, 1),
+            ([1, 2, 3, 5, 33], 3, 5, 2),
         ];
         for (i, (dims, o, k, padding)) in cases.into_iter().enumerate() {
             let fast = grads(true, dims, o, k, padding, 10 + i as u64);
