@@ -2,7 +2,7 @@
 //! inference and SGD-step times on the backend the build selects.
 
 use crate::config::TrainingConfig;
-use crate::fast_conv::{product_work, ProductWork};
+use crate::fast_conv::{layer_timings, product_work, ProductWork};
 use crate::train::{backend_name, synthetic_sample, Transporter};
 use harness::bench::{peak_resident_bytes, repeat_times, BenchRow};
 
@@ -94,6 +94,19 @@ pub fn policy_benchmarks(
         });
         if let Some(row) = product_row(products, repeats, step.mean) {
             rows.push(row);
+        }
+        if let Some((direct, im2col, macs)) = layer_timings(repeats) {
+            rows.push(BenchRow {
+                name: "U-Net layer: direct kernels".into(),
+                value: format!("{:.2} ms, {:.1} GMAC/s", direct.median * 1e3, macs / direct.median * 1e-9),
+                detail: format!(
+                    "3^3, 16 to 16 channels, 4 x 24^3, forward, median of {repeats}; through im2col {:.2} ms \
+                     ({:.1} GMAC/s), {:.2}x the direct time",
+                    im2col.median * 1e3,
+                    macs / im2col.median * 1e-9,
+                    im2col.median / direct.median
+                ),
+            });
         }
         if let Some(peak) = peak_resident_bytes() {
             rows.push(BenchRow {

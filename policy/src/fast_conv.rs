@@ -11,6 +11,7 @@
 //! own ([`forward`]), for inference too. Tensors on other backends (wgpu, cuda) take burn's own
 //! conv3d, so results and gradients mean the same everywhere; only the time differs.
 
+use crate::direct_conv;
 use burn::tensor::module::conv3d;
 use burn::tensor::ops::ConvOptions;
 use burn::tensor::{Tensor, TensorData};
@@ -22,6 +23,7 @@ use burn_autodiff::Autodiff;
 use burn_backend::ops::ModuleOps;
 use burn_backend::TensorMetadata;
 use burn_flex::{Flex, FlexTensor};
+use harness::bench::{repeat_times, Timings};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -237,14 +239,28 @@ fn forward(x: &FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
     );
     let side = |n: usize, padded: usize, k: usize| if n == 0 { 0 } else { (padded + 1).saturating_sub(k) };
     let [od, oh, ow] = [side(d, d2, kd), side(h, h2, kh), side(wd, w2, kw)];
-    let cells = od * oh * ow;
-    let rows = c * kd * kh * kw;
-    let total = b * o * cells;
-    if cells == 0 || o == 0 || c == 0 {
-        return FlexTensor::from_data(TensorData::new(vec![0f32; total], [b, o, od, oh, ow]));
+    if od * oh * ow == 0 || o == 0 || c == 0 {
+        return FlexTensor::from_data(TensorData::new(vec![0f32; b * o * od * oh * ow], [b, o, od, oh, ow]));
     }
     let xs = contiguous(x);
     let ws = contiguous(w);
+    let values = direct_conv::forward(&xs, [b, c, d, h, wd], &ws, [o, c, kd, kh, kw], padding)
+        .unwrap_or_else(|| forward_im2col(&xs, [b, c, d, h, wd], &ws, [o, c, kd, kh, kw], padding));
+    FlexTensor::from_data(TensorData::new(values, [b, o, od, oh, ow]))
+}
+
+/// [`forward`]'s values through im2col blocks and matrix products, for any shape whose output
+/// has cells.
+fn forward_im2col(
+    xs: &[f32],
+    [b, c, d, h, wd]: [usize; 5],
+    ws: &[f32],
+    [o, _, kd, kh, kw]: [usize; 5],
+    padding: usize,
+) -> Vec<f32> {
+    let [od, oh, ow] = [(d, kd), (h, kh), (wd, kw)].map(|(n, k)| n + 2 * padding + 1 - k);
+    let (cells, rows) = (od * oh * ow, c * kd * kh * kw);
+    let total = b * o * cells;
     let tiles = LineTiles::new(rows, [od, oh, ow]);
     // Not zeroed first: the tiles overwrite every value (a memset of the whole output on the
     // calling thread took a tenth of its serial time in a profile of the training step).
@@ -274,7 +290,28 @@ fn forward(x: &FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
     // wrote all o channels of its lines (`matmul` without `accumulate` never reads dst), so
     // all `total` values are initialised.
     unsafe { out.set_len(total) };
-    FlexTensor::from_data(TensorData::new(out, [b, o, od, oh, ow]))
+    out
+}
+
+/// One U-Net layer's forward convolution, timed through the direct kernels and through im2col
+/// blocks: 3^3, 16 to 16 channels, "same", a batch of 4 on 24^3 (cpu-small's key network at its
+/// finest stage). The timings and the layer's multiply-adds, or `None` where the direct kernels
+/// do not run on this CPU.
+pub fn layer_timings(repeats: usize) -> Option<(Timings, Timings, f64)> {
+    let x_dims = [4, 16, 24, 24, 24];
+    let w_dims = [16, 16, 3, 3, 3];
+    let n: usize = x_dims.iter().product();
+    let x: Vec<f32> = (0..n).map(|i| (i % 7) as f32 * 0.1 - 0.3).collect();
+    let w: Vec<f32> = (0..w_dims.iter().product::<usize>()).map(|i| (i % 5) as f32 * 0.1 - 0.2).collect();
+    direct_conv::forward(&x, x_dims, &w, w_dims, 1)?;
+    let direct = repeat_times(repeats, |_| {
+        std::hint::black_box(direct_conv::forward(&x, x_dims, &w, w_dims, 1));
+    });
+    forward_im2col(&x, x_dims, &w, w_dims, 1);
+    let im2col = repeat_times(repeats, |_| {
+        std::hint::black_box(forward_im2col(&x, x_dims, &w, w_dims, 1));
+    });
+    Some((direct, im2col, (n * 16 * 27) as f64))
 }
 
 /// How [`forward`] and [`weight_grad`] cut each batch item's output into tiles of whole
@@ -382,6 +419,12 @@ pub fn product_work() -> ProductWork {
     }
 }
 
+/// Adds `multiply_adds` done in `elapsed` on the calling thread to the running totals.
+pub(crate) fn count_products(multiply_adds: u64, elapsed: std::time::Duration) {
+    PRODUCT_NANOS.fetch_add(elapsed.as_nanos() as u64, Ordering::Relaxed);
+    PRODUCT_MACS.fetch_add(multiply_adds, Ordering::Relaxed);
+}
+
 /// dst [m, n] = lhs [m, k] x rhs [k, n], added to dst's values when `accumulate`; on the calling
 /// thread alone (every caller already runs one rayon task per tile or channel).
 ///
@@ -419,8 +462,7 @@ unsafe fn matmul(
         false,
         gemm::Parallelism::None,
     );
-    PRODUCT_NANOS.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
-    PRODUCT_MACS.fetch_add((m * n * k) as u64, Ordering::Relaxed);
+    count_products((m * n * k) as u64, start.elapsed());
 }
 
 /// A pointer shared by the tiles of [`forward`], which write disjoint parts of one buffer.
@@ -540,6 +582,9 @@ fn weight_grad(x: &FlexTensor, grad: &FlexTensor, w_dims: &[usize; 5], padding: 
     }
     let xs = contiguous(x);
     let gs = contiguous(grad);
+    if let Some(dw) = direct_conv::weight_grad(&xs, [b, c, d, h, wd], &gs, *w_dims, padding) {
+        return FlexTensor::from_data(TensorData::new(dw, *w_dims));
+    }
     let tiles = LineTiles::new(rows, [od, oh, ow]);
     // dw^T [rows, O], column j holding output channel j's gradient. The tiles are summed in
     // fixed groups, each in tile order, and the groups' sums in group order: the additions
@@ -670,7 +715,9 @@ mod tests {
             ([2, 3, 4, 30, 17], 4, 3, 1),
             ([1, 2, 3, 5, 33], 3, 5, 2),
         ];
-        for (i, (dims, o, k, padding)) in cases.into_iter().enumerate() {
+        // ... and the shapes that take the direct kernels (on a CPU with AVX2 and FMA).
+        let direct = crate::direct_conv::tests::DIRECT_SHAPES;
+        for (i, (dims, o, k, padding)) in cases.into_iter().chain(direct).enumerate() {
             let fast = grads(true, dims, o, k, padding, 10 + i as u64);
             let burn = grads(false, dims, o, k, padding, 10 + i as u64);
             for (what, (a, b)) in ["output", "loss", "x", "weight", "bias"].iter().zip(fast.iter().zip(&burn)) {

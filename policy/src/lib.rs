@@ -8,6 +8,7 @@ pub mod bench;
 pub mod config;
 pub mod curves;
 pub mod data;
+pub mod direct_conv;
 pub mod fast_conv;
 pub mod fit;
 pub mod infer;

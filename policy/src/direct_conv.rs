@@ -1,0 +1,471 @@
+//! Direct stride-1 3D convolutions on AVX2 + FMA: the kernels read a zero-padded, channels-last
+//! copy of the input grid itself, with no im2col block and no packing.
+//!
+//! Why: in the cpu-small SGD step the matrix products were half the thread time and most of the
+//! other half was copying: im2col blocks (27 times the input for a 3^3 kernel) and gemm's own
+//! packing of them (results/speed_policy_products; a three times smaller im2col block only moved
+//! the copying into gemm's packing). Here the input is copied once, to channels-last with its
+//! padding (about the input's size), and each output block of 6 cells x 16 channels (or 12 x 8)
+//! keeps its sums in 12 AVX registers while the loop runs over taps and input channels,
+//! broadcasting one input value per cell. The weight gradient sums, per output line, tap and
+//! channel block, over the line's cells in registers.
+//!
+//! Every sum runs in an order fixed by the shapes alone (the weight gradient's partial sums in
+//! fixed groups of planes, added in group order), so results are reproducible to the bit
+//! whatever the thread count. Where the CPU lacks AVX2 or FMA, or the shape does not suit (output
+//! channels not a multiple of 8, lines so short that whole blocks would waste a quarter of the
+//! work), the functions return `None` and the caller takes its im2col path.
+
+use crate::fast_conv::count_products;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Channels of the channels-last copy are padded to a multiple of this (the weight gradient's
+/// channel blocks are 4 or 8 wide).
+const CHANNEL_ALIGN: usize = 8;
+/// Most partial weight gradients summed at the end: bounds their memory at the paper's widths.
+const MAX_GROUPS: usize = 16;
+
+/// Output channels per block (8 or 16) and the cells per block that keep 12 accumulators.
+fn block_of(o: usize) -> Option<(usize, usize)> {
+    if o % 16 == 0 {
+        Some((16, 6))
+    } else if o % 8 == 0 {
+        Some((8, 12))
+    } else {
+        None
+    }
+}
+
+/// Whether this CPU runs the kernels.
+fn available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// One convolution's sizes: input [b, c, d, h, w], weight [o, c, kd, kh, kw], `p` zeros of
+/// padding on every side, output [b, o, od, oh, ow]; the channels-last copy is [b, dp, hp, wp,
+/// cp].
+#[derive(Debug, Clone, Copy)]
+struct Shape {
+    b: usize,
+    c: usize,
+    d: usize,
+    h: usize,
+    w: usize,
+    o: usize,
+    k: [usize; 3],
+    p: usize,
+    out: [usize; 3],
+    cp: usize,
+    wp: usize,
+}
+
+impl Shape {
+    /// The sizes, or `None` where the kernels do not apply (see the module doc). `cells` is the
+    /// forward kernel's cells per block, whose multiple the padded lines reach.
+    fn new(x: [usize; 5], wt: [usize; 5], p: usize) -> Option<(Self, usize, usize)> {
+        let [b, c, d, h, w] = x;
+        let [o, _, kd, kh, kw] = wt;
+        let (ob, cells) = block_of(o)?;
+        if b * c * d * h * w == 0 || !available() {
+            return None;
+        }
+        let out = [d + 2 * p, h + 2 * p, w + 2 * p];
+        if out[0] < kd || out[1] < kh || out[2] < kw {
+            return None;
+        }
+        let out = [out[0] + 1 - kd, out[1] + 1 - kh, out[2] + 1 - kw];
+        let blocks = out[2].div_ceil(cells) * cells;
+        // Whole blocks along a line: at most a quarter of the work wasted past its end.
+        if 4 * blocks > 5 * out[2] {
+            return None;
+        }
+        let wp = blocks + kw - 1;
+        let cp = c.div_ceil(CHANNEL_ALIGN) * CHANNEL_ALIGN;
+        Some((Self { b, c, d, h, w, o, k: [kd, kh, kw], p, out, cp, wp }, ob, cells))
+    }
+
+    fn dp(&self) -> usize {
+        self.d + 2 * self.p
+    }
+
+    fn hp(&self) -> usize {
+        self.h + 2 * self.p
+    }
+
+    /// Floats per plane and per line of the channels-last copy.
+    fn strides(&self) -> [usize; 2] {
+        [self.hp() * self.wp * self.cp, self.wp * self.cp]
+    }
+
+    fn taps(&self) -> usize {
+        self.k.iter().product()
+    }
+}
+
+/// x [b, c, d, h, w] as [b, d + 2p, h + 2p, wp, cp]: x[bi, ci, z, y, xx] at (bi, z + p, y + p,
+/// xx + p, ci), zero elsewhere. Planes in parallel.
+fn channels_last_padded(x: &[f32], s: &Shape) -> Vec<f32> {
+    let [plane, line] = s.strides();
+    let (dp, p) = (s.dp(), s.p);
+    let mut out = vec![0f32; s.b * dp * plane];
+    out.par_chunks_mut(plane).enumerate().for_each(|(bz, dst)| {
+        let (bi, zp) = (bz / dp, bz % dp);
+        if zp >= p && zp < p + s.d {
+            pad_plane(x, s, bi, zp - p, line, dst);
+        }
+    });
+    out
+}
+
+/// Input plane z of item bi into its padded channels-last plane `dst`.
+#[inline(never)]
+fn pad_plane(x: &[f32], s: &Shape, bi: usize, z: usize, line: usize, dst: &mut [f32]) {
+    let (p, volume) = (s.p, s.d * s.h * s.w);
+    let first = (bi * s.c * s.d + z) * s.h * s.w;
+    for y in 0..s.h {
+        let row = &mut dst[(y + p) * line..(y + p + 1) * line];
+        // Cell by cell, so the writes run in order; the reads walk the C channel lines.
+        let src = first + y * s.w;
+        for (xx, cell) in row[p * s.cp..].chunks_mut(s.cp).take(s.w).enumerate() {
+            for (ci, v) in cell[..s.c].iter_mut().enumerate() {
+                *v = x[src + ci * volume + xx];
+            }
+        }
+    }
+}
+
+/// w [o, c, kd, kh, kw] as [o / ob][kd][kh][kw][c][ob]: one block's weights in the order its
+/// kernel reads them.
+fn pack_weights(w: &[f32], s: &Shape, ob: usize) -> Vec<f32> {
+    let taps = s.taps();
+    let mut out = vec![0f32; s.o * s.c * taps];
+    for blk in 0..s.o / ob {
+        for t in 0..taps {
+            for ci in 0..s.c {
+                for j in 0..ob {
+                    out[((blk * taps + t) * s.c + ci) * ob + j] = w[((blk * ob + j) * s.c + ci) * taps + t];
+                }
+            }
+        }
+    }
+    out
+}
+
+/// `dst` [cells, channels] from channel j's `cells` values at src[j * stride..].
+#[inline(never)]
+fn channels_last_plane(src: &[f32], stride: usize, channels: usize, cells: usize, dst: &mut [f32]) {
+    for j in 0..channels {
+        for (t, v) in src[j * stride..j * stride + cells].iter().enumerate() {
+            dst[t * channels + j] = *v;
+        }
+    }
+}
+
+/// A pointer into a buffer whose disjoint parts parallel tasks write.
+#[derive(Clone, Copy)]
+struct SendPtr(*mut f32);
+// SAFETY: only used for writes to disjoint regions, each by one task, while the buffer lives.
+unsafe impl Send for SendPtr {}
+unsafe impl Sync for SendPtr {}
+
+impl SendPtr {
+    fn get(self) -> *mut f32 {
+        self.0
+    }
+}
+
+/// The convolution of x [B, C, D, H, W] with w [O, C, kd, kh, kw] (stride 1, `padding` zeros on
+/// every side) as [B, O, od, oh, ow] values, or `None` where the kernels do not apply.
+pub(crate) fn forward(
+    x: &[f32],
+    x_dims: [usize; 5],
+    w: &[f32],
+    w_dims: [usize; 5],
+    padding: usize,
+) -> Option<Vec<f32>> {
+    let (s, ob, cells) = Shape::new(x_dims, w_dims, padding)?;
+    let xp = channels_last_padded(x, &s);
+    let wk = pack_weights(w, &s, ob);
+    let [od, oh, ow] = s.out;
+    let total = s.b * s.o * od * oh * ow;
+    let mut out: Vec<f32> = Vec::with_capacity(total);
+    let dst = SendPtr(out.as_mut_ptr());
+    let blocks = s.o / ob;
+    // One task per (batch item, output depth, channel block): it writes that block's channels
+    // of that plane, which no other task touches.
+    (0..s.b * od * blocks).into_par_iter().for_each(|item| {
+        let (bz, blk) = (item / blocks, item % blocks);
+        let (bi, z) = (bz / od, bz % od);
+        let weights = &wk[blk * s.taps() * s.c * ob..(blk + 1) * s.taps() * s.c * ob];
+        let start = Instant::now();
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `available` checked AVX2 and FMA (Shape::new); the plane's reads stay inside
+        // xp (the padded lines reach a whole number of blocks plus the kernel's width), and its
+        // writes are channels blk * ob.. of plane z of item bi, this task's alone.
+        unsafe {
+            match (ob, cells) {
+                (16, 6) => kernels::forward_plane::<2, 6>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (8, 12) => kernels::forward_plane::<1, 12>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                _ => unreachable!("block_of gives 16 x 6 or 8 x 12"),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (bi, z, weights, dst, cells);
+        // The blocks' multiply-adds, the cells past a line's end included.
+        count_products((oh * ow.div_ceil(cells) * cells * ob * s.c * s.taps()) as u64, start.elapsed());
+    });
+    // SAFETY: the tasks cover every (item, plane, channel block), and each wrote all its lines'
+    // cells, so all `total` values are initialised.
+    unsafe { out.set_len(total) };
+    Some(out)
+}
+
+/// d loss / d w [O, C, kd, kh, kw] of the convolution of x [B, C, D, H, W] (stride 1, `padding`)
+/// whose output gradient is `grad` [B, O, od, oh, ow], or `None` where the kernels do not apply.
+pub(crate) fn weight_grad(
+    x: &[f32],
+    x_dims: [usize; 5],
+    grad: &[f32],
+    w_dims: [usize; 5],
+    padding: usize,
+) -> Option<Vec<f32>> {
+    let (s, ob, _) = Shape::new(x_dims, w_dims, padding)?;
+    let xp = channels_last_padded(x, &s);
+    let [od, oh, ow] = s.out;
+    // The output gradient channels-last, [B, od, oh, ow, O], plane by plane.
+    let cells = oh * ow;
+    let mut gl = vec![0f32; s.b * od * cells * s.o];
+    gl.par_chunks_mut(cells * s.o).enumerate().for_each(|(bz, dst)| {
+        let (bi, z) = (bz / od, bz % od);
+        channels_last_plane(&grad[(bi * s.o * od + z) * cells..], od * cells, s.o, cells, dst);
+    });
+    let planes = s.b * od;
+    let groups = planes.min(MAX_GROUPS);
+    let cb = if ob == 16 { 4 } else { 8 };
+    let size = s.taps() * s.cp * s.o;
+    // Group g sums planes g * planes / groups .. (g + 1) * planes / groups, in order, into a
+    // partial gradient [taps][cp / cb][o / ob][cb][ob].
+    let partials: Vec<Vec<f32>> = (0..groups)
+        .into_par_iter()
+        .map(|g| {
+            let mut acc = vec![0f32; size];
+            let start = Instant::now();
+            let planes_here = (g + 1) * planes / groups - g * planes / groups;
+            for plane in g * planes / groups..(g + 1) * planes / groups {
+                let (bi, z) = (plane / od, plane % od);
+                let gp = &gl[plane * cells * s.o..(plane + 1) * cells * s.o];
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: `available` checked AVX2 and FMA; the reads stay inside xp's plane
+                // bi, z.. z + kd and gp; the writes inside acc.
+                unsafe {
+                    match ob {
+                        16 => kernels::weight_grad_plane::<2, 4>(&xp, &s, bi, z, gp, &mut acc),
+                        8 => kernels::weight_grad_plane::<1, 8>(&xp, &s, bi, z, gp, &mut acc),
+                        _ => unreachable!("block_of gives 16 or 8"),
+                    }
+                }
+                #[cfg(not(target_arch = "x86_64"))]
+                let _ = (bi, z, gp, cb);
+            }
+            // The padded channels' multiply-adds included.
+            count_products((planes_here * cells * s.taps() * s.cp * s.o) as u64, start.elapsed());
+            acc
+        })
+        .collect();
+    let mut sum = vec![0f32; size];
+    for part in &partials {
+        sum.iter_mut().zip(part).for_each(|(a, v)| *a += v);
+    }
+    let taps = s.taps();
+    let mut dw = vec![0f32; s.o * s.c * taps];
+    for t in 0..taps {
+        for ci in 0..s.c {
+            for j in 0..s.o {
+                let at = (((t * (s.cp / cb) + ci / cb) * (s.o / ob) + j / ob) * cb + ci % cb) * ob + j % ob;
+                dw[(j * s.c + ci) * taps + t] = sum[at];
+            }
+        }
+    }
+    Some(dw)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod kernels {
+    use super::Shape;
+    use std::arch::x86_64::*;
+
+    /// Plane z of batch item `bi`, output channels o0.. o0 + 8 NB: every line's blocks of NC
+    /// cells, each summed over taps and input channels in 12 (NB x NC) registers, then written
+    /// to out [B, O, od, oh, ow] for the cells inside the line.
+    ///
+    /// # Safety
+    /// AVX2 and FMA; xp is the channels-last copy for `s`, `w` this block's packed weights, and
+    /// `out` has room for [B, O, od, oh, ow] with these channels of this plane for the caller
+    /// alone.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn forward_plane<const NB: usize, const NC: usize>(
+        xp: &[f32],
+        s: &Shape,
+        bi: usize,
+        z: usize,
+        w: &[f32],
+        out: *mut f32,
+        o0: usize,
+    ) {
+        let [od, oh, ow] = s.out;
+        let [kd, kh, kw] = s.k;
+        let [plane, line] = s.strides();
+        let cp = s.cp;
+        let base = xp.as_ptr().add((bi * s.dp() + z) * plane);
+        for y in 0..oh {
+            for x0 in (0..ow).step_by(NC) {
+                let mut acc = [[_mm256_setzero_ps(); NB]; NC];
+                let mut wi = w.as_ptr();
+                for a in 0..kd {
+                    for bb in 0..kh {
+                        let row = base.add(a * plane + (y + bb) * line + x0 * cp);
+                        for e in 0..kw {
+                            let cell = row.add(e * cp);
+                            for ci in 0..s.c {
+                                let mut wv = [_mm256_setzero_ps(); NB];
+                                for (r, v) in wv.iter_mut().enumerate() {
+                                    *v = _mm256_loadu_ps(wi.add(8 * r));
+                                }
+                                wi = wi.add(8 * NB);
+                                for (i, sums) in acc.iter_mut().enumerate() {
+                                    let xv = _mm256_broadcast_ss(&*cell.add(i * cp + ci));
+                                    for (sum, wr) in sums.iter_mut().zip(&wv) {
+                                        *sum = _mm256_fmadd_ps(xv, *wr, *sum);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                let mut lanes = [0f32; 8];
+                for (i, sums) in acc.iter().enumerate().take(ow - x0) {
+                    for (r, sum) in sums.iter().enumerate() {
+                        _mm256_storeu_ps(lanes.as_mut_ptr(), *sum);
+                        for (l, v) in lanes.iter().enumerate() {
+                            let o = o0 + 8 * r + l;
+                            *out.add((((bi * s.o + o) * od + z) * oh + y) * ow + x0 + i) = *v;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Adds plane z of batch item `bi` to the partial weight gradient `acc` [taps][cp / CB][o /
+    /// ob][CB][ob] (ob = 8 NB): per output line, tap and block of CB input channels x ob output
+    /// channels, the line's cells summed in NB x CB registers, then added to `acc`.
+    ///
+    /// # Safety
+    /// AVX2 and FMA; xp is the channels-last copy for `s`, `g` this plane's output gradient
+    /// channels-last [oh, ow, O], and `acc` [taps * cp * O].
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn weight_grad_plane<const NB: usize, const CB: usize>(
+        xp: &[f32],
+        s: &Shape,
+        bi: usize,
+        z: usize,
+        g: &[f32],
+        acc: &mut [f32],
+    ) {
+        let [_, oh, ow] = s.out;
+        let [kd, kh, kw] = s.k;
+        let [plane, line] = s.strides();
+        let (cp, o, ob) = (s.cp, s.o, 8 * NB);
+        let base = xp.as_ptr().add((bi * s.dp() + z) * plane);
+        let acc = acc.as_mut_ptr();
+        for y in 0..oh {
+            let gline = g.as_ptr().add(y * ow * o);
+            for a in 0..kd {
+                for bb in 0..kh {
+                    let row = base.add(a * plane + (y + bb) * line);
+                    for e in 0..kw {
+                        let t = (a * kh + bb) * kw + e;
+                        for c0 in (0..cp).step_by(CB) {
+                            for blk in 0..o / ob {
+                                let at = acc.add(((t * (cp / CB) + c0 / CB) * (o / ob) + blk) * CB * ob);
+                                let mut sums = [[_mm256_setzero_ps(); NB]; CB];
+                                for xx in 0..ow {
+                                    let gp = gline.add(xx * o + blk * ob);
+                                    let mut gv = [_mm256_setzero_ps(); NB];
+                                    for (r, v) in gv.iter_mut().enumerate() {
+                                        *v = _mm256_loadu_ps(gp.add(8 * r));
+                                    }
+                                    let cell = row.add((xx + e) * cp + c0);
+                                    for (ci, sum) in sums.iter_mut().enumerate() {
+                                        let xv = _mm256_broadcast_ss(&*cell.add(ci));
+                                        for (acc_r, gr) in sum.iter_mut().zip(&gv) {
+                                            *acc_r = _mm256_fmadd_ps(xv, *gr, *acc_r);
+                                        }
+                                    }
+                                }
+                                for (ci, sum) in sums.iter().enumerate() {
+                                    for (r, v) in sum.iter().enumerate() {
+                                        let p = at.add(ci * ob + 8 * r);
+                                        _mm256_storeu_ps(p, _mm256_add_ps(_mm256_loadu_ps(p), *v));
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// Shapes fast_conv's gradient test gives burn's conv3d and these kernels alike (input,
+    /// output channels, kernel side, padding): blocks of 12 cells x 8 channels and of 6 x 16, a
+    /// line ending mid-block, input channels not a multiple of the channel block, a batch of 2,
+    /// 3^3 and 5^3 "same", unpadded and pointwise kernels, three channel blocks. They must take
+    /// the kernels where the CPU has them, or that test would not be testing them.
+    pub(crate) const DIRECT_SHAPES: [([usize; 5], usize, usize, usize); 7] = [
+        ([2, 3, 5, 4, 12], 8, 3, 1),
+        ([1, 16, 6, 5, 6], 16, 3, 1),
+        ([1, 5, 4, 7, 11], 16, 3, 1),
+        ([1, 4, 6, 6, 12], 8, 5, 2),
+        ([2, 3, 5, 6, 14], 8, 3, 0),
+        ([1, 2, 3, 3, 12], 16, 1, 0),
+        ([1, 3, 4, 4, 12], 24, 3, 1),
+    ];
+
+    #[test]
+    fn the_tested_shapes_take_the_kernels_and_unsuited_ones_do_not() {
+        if !available() {
+            eprintln!("this CPU lacks AVX2 or FMA: the kernels are never taken here");
+            return;
+        }
+        for (x, o, k, p) in DIRECT_SHAPES {
+            assert!(Shape::new(x, [o, x[1], k, k, k], p).is_some(), "{x:?} o {o} k {k} p {p}");
+        }
+        let refused = [
+            // Output channels not a multiple of 8 (the finer levels' 36 rotations).
+            ([1, 16, 6, 6, 12], 36, 3, 1),
+            // A line of 13 cells in blocks of 12: 24 cells computed for 13.
+            ([1, 4, 4, 4, 13], 8, 3, 1),
+            // No cells.
+            ([1, 4, 0, 4, 12], 8, 3, 1),
+            // A kernel larger than the padded grid.
+            ([1, 4, 2, 4, 12], 8, 5, 1),
+        ];
+        for (x, o, k, p) in refused {
+            assert!(Shape::new(x, [o, x[1], k, k, k], p).is_none(), "{x:?} o {o} k {k} p {p}");
+        }
+    }
+}
