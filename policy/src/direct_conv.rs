@@ -16,7 +16,7 @@
 //! channels not a multiple of 8, lines so short that whole blocks would waste a quarter of the
 //! work), the functions return `None` and the caller takes its im2col path.
 
-use crate::fast_conv::count_products;
+use crate::fast_conv::{count_products, SendPtr};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -166,19 +166,6 @@ fn channels_last_plane(src: &[f32], stride: usize, channels: usize, cells: usize
         for (t, v) in src[j * stride..j * stride + cells].iter().enumerate() {
             dst[t * channels + j] = *v;
         }
-    }
-}
-
-/// A pointer into a buffer whose disjoint parts parallel tasks write.
-#[derive(Clone, Copy)]
-struct SendPtr(*mut f32);
-// SAFETY: only used for writes to disjoint regions, each by one task, while the buffer lives.
-unsafe impl Send for SendPtr {}
-unsafe impl Sync for SendPtr {}
-
-impl SendPtr {
-    fn get(self) -> *mut f32 {
-        self.0
     }
 }
 

@@ -465,15 +465,16 @@ unsafe fn matmul(
     count_products((m * n * k) as u64, start.elapsed());
 }
 
-/// A pointer shared by the tiles of [`forward`], which write disjoint parts of one buffer.
+/// A pointer shared by parallel tasks (the tiles of [`forward`], the direct kernels' planes),
+/// which write disjoint parts of one buffer.
 #[derive(Clone, Copy)]
-struct SendPtr(*mut f32);
+pub(crate) struct SendPtr(pub(crate) *mut f32);
 // SAFETY: only used for writes to disjoint regions, each by one task, while the buffer lives.
 unsafe impl Send for SendPtr {}
 unsafe impl Sync for SendPtr {}
 
 impl SendPtr {
-    fn get(self) -> *mut f32 {
+    pub(crate) fn get(self) -> *mut f32 {
         self.0
     }
 }
