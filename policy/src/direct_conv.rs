@@ -10,6 +10,11 @@
 //! broadcasting one input value per cell. The weight gradient sums, per output line, tap and
 //! channel block, over the line's cells in registers.
 //!
+//! `fast_conv` takes them for the forward pass of a layer, for its input gradient where that is
+//! the forward convolution of the output gradient with the flipped kernel (so the layer's input
+//! channels must be a multiple of 8), and for its weight gradient where the input channels,
+//! padded to a multiple of 8, waste at most a quarter of the work.
+//!
 //! Every sum runs in an order fixed by the shapes alone (the weight gradient's partial sums in
 //! fixed groups of planes, added in group order), so results are reproducible to the bit
 //! whatever the thread count. Where the CPU lacks AVX2 or FMA, or the shape does not suit (output
@@ -74,7 +79,7 @@ impl Shape {
         let [b, c, d, h, w] = x;
         let [o, _, kd, kh, kw] = wt;
         let (ob, cells) = block_of(o)?;
-        if b * c * d * h * w == 0 || !available() {
+        if b * c * d * h * w * o == 0 || !available() {
             return None;
         }
         let out = [d + 2 * p, h + 2 * p, w + 2 * p];
@@ -225,6 +230,11 @@ pub(crate) fn weight_grad(
     padding: usize,
 ) -> Option<Vec<f32>> {
     let (s, ob, _) = Shape::new(x_dims, w_dims, padding)?;
+    // The kernel sums the padded channels too: at most a quarter of the work wasted (the first
+    // layer's 4 input channels would double it).
+    if 4 * s.cp > 5 * s.c {
+        return None;
+    }
     let xp = channels_last_padded(x, &s);
     let [od, oh, ow] = s.out;
     // The output gradient channels-last, [B, od, oh, ow, O], plane by plane.
@@ -418,19 +428,23 @@ pub(crate) mod tests {
     use super::*;
 
     /// Shapes fast_conv's gradient test gives burn's conv3d and these kernels alike (input,
-    /// output channels, kernel side, padding): blocks of 12 cells x 8 channels and of 6 x 16, a
-    /// line ending mid-block, input channels not a multiple of the channel block, a batch of 2,
-    /// 3^3 and 5^3 "same", unpadded and pointwise kernels, three channel blocks. They must take
+    /// output channels, kernel side, padding): blocks of 12 cells x 8 channels and of 6 x 16 (and
+    /// the weight gradient's blocks of 8 x 8 and 4 x 16), a line ending mid-block, input channels
+    /// padded to the channel block, a batch of 2, 3^3 and 5^3 "same", unpadded and pointwise
+    /// kernels, three output channel blocks. They must take
     /// the kernels where the CPU has them, or that test would not be testing them.
     pub(crate) const DIRECT_SHAPES: [([usize; 5], usize, usize, usize); 7] = [
-        ([2, 3, 5, 4, 12], 8, 3, 1),
+        ([2, 8, 5, 4, 12], 8, 3, 1),
         ([1, 16, 6, 5, 6], 16, 3, 1),
         ([1, 5, 4, 7, 11], 16, 3, 1),
-        ([1, 4, 6, 6, 12], 8, 5, 2),
-        ([2, 3, 5, 6, 14], 8, 3, 0),
-        ([1, 2, 3, 3, 12], 16, 1, 0),
-        ([1, 3, 4, 4, 12], 24, 3, 1),
+        ([1, 8, 6, 6, 12], 8, 5, 2),
+        ([2, 7, 5, 6, 14], 8, 3, 0),
+        ([1, 16, 3, 3, 12], 16, 1, 0),
+        ([1, 8, 4, 4, 12], 24, 3, 1),
     ];
+    /// Which of them take the direct weight gradient: not where padding the input channels to 8
+    /// would waste over a quarter of its work (5 channels).
+    const DIRECT_WEIGHT_GRADIENTS: [bool; 7] = [true, true, false, true, true, true, true];
 
     #[test]
     fn the_tested_shapes_take_the_kernels_and_unsuited_ones_do_not() {
@@ -438,8 +452,14 @@ pub(crate) mod tests {
             eprintln!("this CPU lacks AVX2 or FMA: the kernels are never taken here");
             return;
         }
-        for (x, o, k, p) in DIRECT_SHAPES {
-            assert!(Shape::new(x, [o, x[1], k, k, k], p).is_some(), "{x:?} o {o} k {k} p {p}");
+        for ((x, o, k, p), weight_grad_taken) in DIRECT_SHAPES.into_iter().zip(DIRECT_WEIGHT_GRADIENTS) {
+            let w = [o, x[1], k, k, k];
+            assert!(Shape::new(x, w, p).is_some(), "{x:?} o {o} k {k} p {p}");
+            let (s, _, _) = Shape::new(x, w, p).unwrap();
+            let zeros = |n: usize| vec![0f32; n];
+            let g = zeros(x[0] * o * s.out.iter().product::<usize>());
+            let taken = weight_grad(&zeros(x.iter().product()), x, &g, w, p).is_some();
+            assert_eq!(taken, weight_grad_taken, "{x:?} o {o} k {k} p {p}: the direct weight gradient");
         }
         let refused = [
             // Output channels not a multiple of 8 (the finer levels' 36 rotations).

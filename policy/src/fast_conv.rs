@@ -112,7 +112,10 @@ pub(crate) fn contiguous(t: &FlexTensor) -> std::borrow::Cow<'_, [f32]> {
 fn input_grad(grad: FlexTensor, w: &FlexTensor, padding: usize, x_dims: [usize; 5]) -> FlexTensor {
     let [o, c, kd, kh, kw] = w.shape().dims::<5>();
     let [_, _, od, oh, ow] = grad.shape().dims::<5>();
-    let [_, _, d, h, wd] = x_dims;
+    let [b, _, d, h, wd] = x_dims;
+    if b * c * d * h * wd == 0 {
+        return FlexTensor::from_data(TensorData::new(Vec::<f32>::new(), x_dims));
+    }
     // A valid convolution with a large kernel (the finer levels' window correlations: 6^3
     // scores from a 22^3 region) has far fewer output cells than input cells; there the flipped
     // kernel would slide over a gradient that is mostly padding, and scattering each output
@@ -231,15 +234,15 @@ fn forward(x: &FlexTensor, w: &FlexTensor, padding: usize) -> FlexTensor {
     let [o, wc, kd, kh, kw] = w.shape().dims::<5>();
     assert_eq!(wc, c, "conv3d: the input has {c} channels, the weight {wc}");
     let [d2, h2, w2] = [d, h, wd].map(|n| n + 2 * padding);
-    // An input without cells gives an output without cells; otherwise the kernel must fit.
+    // An input without cells gives zeros (burn's shape: the padding's cells, if the kernel fits
+    // them); otherwise the kernel must fit the padded grid.
     let empty = d * h * wd == 0;
     assert!(
         empty || (d2 >= kd && h2 >= kh && w2 >= kw),
         "conv3d: a {kd}x{kh}x{kw} kernel over {d2}x{h2}x{w2} padded cells"
     );
-    let side = |n: usize, padded: usize, k: usize| if n == 0 { 0 } else { (padded + 1).saturating_sub(k) };
-    let [od, oh, ow] = [side(d, d2, kd), side(h, h2, kh), side(wd, w2, kw)];
-    if od * oh * ow == 0 || o == 0 || c == 0 {
+    let [od, oh, ow] = [(d2, kd), (h2, kh), (w2, kw)].map(|(n, k)| (n + 1).saturating_sub(k));
+    if empty || od * oh * ow == 0 || o == 0 || c == 0 {
         return FlexTensor::from_data(TensorData::new(vec![0f32; b * o * od * oh * ow], [b, o, od, oh, ow]));
     }
     let xs = contiguous(x);
@@ -578,7 +581,8 @@ fn weight_grad(x: &FlexTensor, grad: &FlexTensor, w_dims: &[usize; 5], padding: 
     let [_, _, kd, kh, kw] = *w_dims;
     let rows = c * kd * kh * kw;
     let cells = od * oh * ow;
-    if cells == 0 || rows == 0 || o == 0 {
+    // An input without cells reads only padding: a zero gradient.
+    if cells == 0 || rows == 0 || o == 0 || b * d * h * wd == 0 {
         return FlexTensor::from_data(TensorData::new(vec![0f32; o * rows], *w_dims));
     }
     let xs = contiguous(x);
@@ -725,6 +729,19 @@ mod tests {
                 assert_close(a, b, &format!("case {i} {dims:?} k {k} p {padding}: {what}"));
             }
         }
+    }
+
+    #[test]
+    fn an_input_without_cells_gives_burns_shape_and_a_zero_weight_gradient() {
+        // Padding 2 around a grid of depth 0, a 3^3 kernel: burn's output has 2 planes of the
+        // padding's cells, the bias alone.
+        let [fast, burn] = [true, false].map(|fast| grads(fast, [1, 2, 0, 4, 4], 8, 3, 2, 3));
+        assert_eq!(fast[0].len(), 8 * 2 * 6 * 6, "output values");
+        for (what, (a, b)) in ["output", "loss", "x", "weight", "bias"].iter().zip(fast.iter().zip(&burn)) {
+            assert_close(a, b, what);
+        }
+        assert!(fast[2].is_empty(), "no input cells, no input gradient");
+        assert!(fast[3].iter().all(|v| *v == 0.0), "only padding was read: a zero weight gradient");
     }
 
     #[test]
