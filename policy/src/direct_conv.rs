@@ -130,7 +130,8 @@ fn channels_last_padded(x: &[f32], s: &Shape) -> Vec<f32> {
     out
 }
 
-/// Input plane z of item bi into its padded channels-last plane `dst`.
+/// Input plane z of item bi into its padded channels-last plane `dst`. Out of line so that a
+/// profile names it (results/speed_policy_products counts its share).
 #[inline(never)]
 fn pad_plane(x: &[f32], s: &Shape, bi: usize, z: usize, line: usize, dst: &mut [f32]) {
     let (p, volume) = (s.p, s.d * s.h * s.w);
@@ -164,7 +165,8 @@ fn pack_weights(w: &[f32], s: &Shape, ob: usize) -> Vec<f32> {
     out
 }
 
-/// `dst` [cells, channels] from channel j's `cells` values at src[j * stride..].
+/// `dst` [cells, channels] from channel j's `cells` values at src[j * stride..]. Out of line so
+/// that a profile names it.
 #[inline(never)]
 fn channels_last_plane(src: &[f32], stride: usize, channels: usize, cells: usize, dst: &mut [f32]) {
     for j in 0..channels {
