@@ -129,6 +129,11 @@ enum Command {
         /// too, towards the keyframe it is on the way to (0: keyframes only).
         #[arg(long, default_value_t = 0)]
         demo_augmentation_every: usize,
+        /// Leave out the dense frames whose tool point is closer than this many metres to the
+        /// keyframe they lead to (0: none, as PerAct). They ask the policy to stay put, which
+        /// no test-time observation asks.
+        #[arg(long, default_value_t = 0.0)]
+        demo_augmentation_min_distance: f64,
     },
     /// Evaluate a policy on test episodes and write result tables and plots.
     Eval {
@@ -362,12 +367,20 @@ fn run(cli: Cli) -> Result<ExitCode> {
             validation,
             validate_every,
             demo_augmentation_every,
+            demo_augmentation_min_distance,
         } => {
             if validate_every == 0 {
                 bail!("--validate-every must be at least 1");
             }
+            if !(demo_augmentation_min_distance.is_finite() && demo_augmentation_min_distance >= 0.0) {
+                bail!("--demo-augmentation-min-distance must be a finite number of metres, at least 0 (got {demo_augmentation_min_distance})");
+            }
             let validation = validation.as_deref().map(|d| (d, validate_every));
-            let run = TrainRun { steps, out: &out, resume, seed, skip_bad, validation, demo_augmentation_every };
+            let augmentation = harness::demo::DemoAugmentation {
+                every: demo_augmentation_every,
+                min_distance: demo_augmentation_min_distance,
+            };
+            let run = TrainRun { steps, out: &out, resume, seed, skip_bad, validation, augmentation };
             train(&task, &demos, &config, &set, run)
         }
         Command::Bench { what: BenchWhat::Env { episodes, size, task } } => bench_env(episodes.max(1), size, &task),
@@ -803,8 +816,8 @@ struct TrainRun<'a> {
     skip_bad: bool,
     /// Held-out demos and how often to evaluate them.
     validation: Option<(&'a std::path::Path, usize)>,
-    /// PerAct's demo augmentation: every k-th dense frame too (0: keyframes only).
-    demo_augmentation_every: usize,
+    /// The dense frames that are training samples too (PerAct's demo augmentation).
+    augmentation: harness::demo::DemoAugmentation,
 }
 
 /// `policy::data::load_demo_samples`, each skipped file reported as it is skipped.
@@ -814,9 +827,9 @@ fn load_samples(
     task: &str,
     split: harness::demo::Split,
     skip_bad: bool,
-    every: usize,
+    augmentation: harness::demo::DemoAugmentation,
 ) -> Result<policy::data::DemoSamples> {
-    policy::data::load_demo_samples(t, demos, task, split, skip_bad, every, &mut |e| eprintln!("skipped: {e}"))
+    policy::data::load_demo_samples(t, demos, task, split, skip_bad, augmentation, &mut |e| eprintln!("skipped: {e}"))
         .map_err(anyhow::Error::msg)
 }
 
@@ -847,11 +860,11 @@ fn train(task: &str, demos: &std::path::Path, config: &str, set: &[String], run:
         policy::Transporter::new(cfg.clone(), run.seed).map_err(|e| anyhow::anyhow!("config {config}: {e}"))?
     };
     t.task = Some(task.to_string());
-    let train = load_samples(&t, demos, task, harness::demo::Split::Train, run.skip_bad, run.demo_augmentation_every)?;
+    let train = load_samples(&t, demos, task, harness::demo::Split::Train, run.skip_bad, run.augmentation)?;
     let held_out = match run.validation {
         Some((d, every)) => {
             // Keyframes only: the held-out figures measure what the policy is asked at test time.
-            let v = load_samples(&t, d, task, harness::demo::Split::Test, run.skip_bad, 0)?;
+            let v = load_samples(&t, d, task, harness::demo::Split::Test, run.skip_bad, Default::default())?;
             println!(
                 "{task}: {} held-out samples from {} ({} outside the scene bounds, {} bad files skipped), evaluated every {every} steps",
                 v.samples.len(),
@@ -869,9 +882,12 @@ fn train(task: &str, demos: &std::path::Path, config: &str, set: &[String], run:
         train.dir.display(),
         train.outside,
         train.skipped,
-        match run.demo_augmentation_every {
-            0 => String::new(),
-            k => format!(", a sample every {k} dense frames too"),
+        match run.augmentation {
+            harness::demo::DemoAugmentation { every: 0, .. } => String::new(),
+            harness::demo::DemoAugmentation { every, min_distance } if min_distance > 0.0 => {
+                format!(", a sample every {every} dense frames too unless within {min_distance} m of its keyframe")
+            }
+            harness::demo::DemoAugmentation { every, .. } => format!(", a sample every {every} dense frames too"),
         }
     );
     if t.step >= run.steps {

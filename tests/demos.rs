@@ -79,9 +79,14 @@ fn round_trip_keeps_images_and_actions_exactly() {
     let streamed: Vec<_> = SampleStream::open(&dir).unwrap().collect::<Result<_, _>>().unwrap();
     assert_eq!(streamed.len(), samples.len());
     demo_augmentation_adds_frames_towards_each_keyframe(&back);
+    near_frames_are_left_out(&back);
     let augmented: Vec<_> =
         SampleStream::open(&dir).unwrap().with_demo_augmentation(3).collect::<Result<_, _>>().unwrap();
     assert_eq!(augmented, back.samples_every(3));
+    let away = harness::demo::DemoAugmentation { every: 2, min_distance: 0.03 };
+    let streamed_away: Vec<_> =
+        SampleStream::open(&dir).unwrap().with_augmentation(away).collect::<Result<_, _>>().unwrap();
+    assert_eq!(streamed_away, back.samples_with(away));
 }
 
 /// PerAct's demo augmentation: every k-th dense frame of a keyframe's motion is a sample
@@ -112,6 +117,25 @@ fn demo_augmentation_adds_frames_towards_each_keyframe(ep: &harness::demo::Episo
         let first = every3.iter().find(|s| s.index == k.index).unwrap();
         assert_eq!(first, k, "each keyframe's own sample comes first");
     }
+}
+
+/// Leaving out the dense frames near their keyframe: exactly those closer than the distance go,
+/// each keyframe's own sample stays however near it starts, and no distance or 0 is PerAct's.
+fn near_frames_are_left_out(ep: &harness::demo::Episode) {
+    use harness::demo::DemoAugmentation;
+    let all = ep.samples_every(1);
+    let keyframes = ep.samples();
+    assert_eq!(ep.samples_with(DemoAugmentation { every: 1, min_distance: 0.0 }), all);
+    // Farther than any motion: only the keyframes' own samples are left.
+    assert_eq!(ep.samples_with(DemoAugmentation { every: 1, min_distance: 100.0 }), keyframes);
+    let d = 0.03;
+    let kept = ep.samples_with(DemoAugmentation { every: 1, min_distance: d });
+    let near = |s: &harness::demo::Sample| s.observation.tcp.translation.distance(s.reached_pose.translation) < d;
+    let is_start = |s: &harness::demo::Sample| keyframes.iter().any(|k| k == s);
+    let expected: Vec<_> = all.iter().filter(|s| is_start(s) || !near(s)).cloned().collect();
+    assert!(expected.len() < all.len(), "the demo has dense frames within {d} m of their keyframe");
+    assert!(expected.len() > keyframes.len(), "and dense frames farther than {d} m");
+    assert_eq!(kept, expected);
 }
 
 #[test]

@@ -4,7 +4,7 @@
 use crate::config::KeyframeTransporterConfig;
 use crate::sampling::inhand_crop;
 use crate::train::{TrainSample, Transporter};
-use harness::demo::{Expected, Sample, SampleStream, Split};
+use harness::demo::{DemoAugmentation, Expected, Sample, SampleStream, Split};
 use harness::math::DPose3;
 use harness::observation::Observation;
 use harness::pointcloud::PointCloud;
@@ -86,8 +86,8 @@ pub struct DemoSamples {
     pub skipped: usize,
 }
 
-/// The samples of `task`'s demos of `split` under `demos` (or `demos/TASK`), with PerAct's
-/// demo augmentation every `every` dense frames (0: keyframes only). A file that cannot be
+/// The samples of `task`'s demos of `split` under `demos` (or `demos/TASK`), with the dense
+/// frames `augmentation` adds (PerAct's demo augmentation). A file that cannot be
 /// read is the error, unless `skip_bad`: then `on_skip` hears why as soon as it is skipped (so
 /// the reasons are known even when no file can be read). No sample at all is an error too.
 pub fn load_demo_samples(
@@ -96,14 +96,14 @@ pub fn load_demo_samples(
     task: &str,
     split: Split,
     skip_bad: bool,
-    every: usize,
+    augmentation: DemoAugmentation,
     on_skip: &mut dyn FnMut(&str),
 ) -> Result<DemoSamples, String> {
     let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
     let expected = Expected { task: Some(task.to_string()), split: Some(split) };
     let stream = SampleStream::open_expecting(&dir, expected).map_err(|e| e.to_string())?;
     let (mut samples, mut outside, mut skipped) = (Vec::new(), 0, 0);
-    for s in stream.with_demo_augmentation(every) {
+    for s in stream.with_augmentation(augmentation) {
         match s {
             Ok(s) => match from_demo(t, &s) {
                 Some(x) => samples.push(x),

@@ -17,7 +17,9 @@ pub mod reader;
 pub mod record;
 
 pub use batch::{demo_file_name, record_demos, DemoBatch, DemoBatchReport, FailedDemo};
-pub use reader::{parse_episode, read_episode, DemoError, Episode, Expected, Frame, Sample, SampleStream};
+pub use reader::{
+    parse_episode, read_episode, DemoAugmentation, DemoError, Episode, Expected, Frame, Sample, SampleStream,
+};
 pub use record::{play_script, record_episode, write_mcap, DemoConfig, FrameRecord, RecordedEpisode};
 
 pub const TOPIC_TF: &str = "/tf";

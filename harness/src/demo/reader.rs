@@ -58,6 +58,20 @@ pub struct Sample {
     pub next_observation: Observation,
 }
 
+/// Which dense frames of a demo become training samples besides the keyframes' own.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DemoAugmentation {
+    /// PerAct's demo augmentation: every k-th dense frame on the way to a keyframe is a sample
+    /// towards it (0: keyframes only).
+    pub every: usize,
+    /// Dense frames whose tool point lies closer than this (metres) to the keyframe's reached
+    /// pose are left out (0: none, as PerAct). Such a frame asks the policy to stay where it
+    /// is, which no test-time observation (always at a reached keyframe) asks; a correlation
+    /// policy, whose in-hand crop matches the scene best at the current pose, learns from them
+    /// to propose the pose it is at.
+    pub min_distance: f64,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Episode {
     pub path: PathBuf,
@@ -89,21 +103,34 @@ impl Episode {
     /// k-th dense frame after a keyframe's start frame and before its end, each a sample
     /// towards the same keyframe (its action, reached pose and next observation).
     pub fn samples_every(&self, every: usize) -> Vec<Sample> {
+        self.samples_with(DemoAugmentation { every, min_distance: 0.0 })
+    }
+
+    /// The samples of `augmentation`: each keyframe's own sample (from the frame the previous
+    /// one ended on), then every k-th dense frame on the way to it whose tool point is at
+    /// least `min_distance` from the pose the keyframe reached.
+    pub fn samples_with(&self, augmentation: DemoAugmentation) -> Vec<Sample> {
+        let DemoAugmentation { every, min_distance } = augmentation;
         let mut out = Vec::new();
         let mut from = 0usize;
         for a in &self.actions {
             if a.frame >= self.frames.len() || from >= self.frames.len() {
                 break;
             }
+            let reached = self.frames[a.frame].observation.tcp;
             let starts: Vec<usize> =
                 if every > 0 { (from..a.frame.max(from + 1)).step_by(every).collect() } else { vec![from] };
             for f in starts {
+                let tool = self.frames[f].observation.tcp.translation;
+                if f != from && tool.distance(reached.translation) < min_distance {
+                    continue;
+                }
                 out.push(Sample {
                     file: self.path.clone(),
                     index: a.index,
                     observation: self.frames[f].observation.clone(),
                     action: a.clone(),
-                    reached_pose: self.frames[a.frame].observation.tcp,
+                    reached_pose: reached,
                     next_observation: self.frames[a.frame].observation.clone(),
                 });
             }
@@ -401,8 +428,7 @@ pub struct SampleStream {
     files: std::vec::IntoIter<PathBuf>,
     pending: std::vec::IntoIter<Sample>,
     expected: Expected,
-    /// PerAct's demo augmentation: every k-th dense frame too (0: keyframes only).
-    every: usize,
+    augmentation: DemoAugmentation,
 }
 
 impl SampleStream {
@@ -412,12 +438,23 @@ impl SampleStream {
 
     pub fn open_expecting(dir: &Path, expected: Expected) -> Result<Self, DemoError> {
         let files = Self::files(dir)?;
-        Ok(Self { files: files.into_iter(), pending: Vec::new().into_iter(), expected, every: 0 })
+        Ok(Self {
+            files: files.into_iter(),
+            pending: Vec::new().into_iter(),
+            expected,
+            augmentation: DemoAugmentation::default(),
+        })
     }
 
     /// Samples every k-th dense frame too ([`Episode::samples_every`]); 0 keeps keyframes only.
     pub fn with_demo_augmentation(mut self, every: usize) -> Self {
-        self.every = every;
+        self.augmentation.every = every;
+        self
+    }
+
+    /// The samples of `augmentation` ([`Episode::samples_with`]).
+    pub fn with_augmentation(mut self, augmentation: DemoAugmentation) -> Self {
+        self.augmentation = augmentation;
         self
     }
 
@@ -451,7 +488,7 @@ impl Iterator for SampleStream {
             }
             let file = self.files.next()?;
             match read_episode(&file).and_then(|ep| self.expected.check(&ep).map(|()| ep)) {
-                Ok(ep) => self.pending = ep.samples_every(self.every).into_iter(),
+                Ok(ep) => self.pending = ep.samples_with(self.augmentation).into_iter(),
                 Err(e) => return Some(Err(e)),
             }
         }
