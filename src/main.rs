@@ -375,6 +375,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             if !(demo_augmentation_min_distance.is_finite() && demo_augmentation_min_distance >= 0.0) {
                 bail!("--demo-augmentation-min-distance must be a finite number of metres, at least 0 (got {demo_augmentation_min_distance})");
             }
+            if demo_augmentation_min_distance > 0.0 && demo_augmentation_every == 0 {
+                bail!("--demo-augmentation-min-distance leaves out dense frames, so it needs --demo-augmentation-every K (K > 0)");
+            }
             let validation = validation.as_deref().map(|d| (d, validate_every));
             let augmentation = harness::demo::DemoAugmentation {
                 every: demo_augmentation_every,
@@ -884,10 +887,14 @@ fn train(task: &str, demos: &std::path::Path, config: &str, set: &[String], run:
         train.skipped,
         match run.augmentation {
             harness::demo::DemoAugmentation { every: 0, .. } => String::new(),
-            harness::demo::DemoAugmentation { every, min_distance } if min_distance > 0.0 => {
-                format!(", a sample every {every} dense frames too unless within {min_distance} m of its keyframe")
-            }
-            harness::demo::DemoAugmentation { every, .. } => format!(", a sample every {every} dense frames too"),
+            harness::demo::DemoAugmentation { every, min_distance } => format!(
+                ", a sample every {every} dense frames too{}",
+                if min_distance > 0.0 {
+                    format!(" unless within {min_distance} m of its keyframe")
+                } else {
+                    String::new()
+                }
+            ),
         }
     );
     if t.step >= run.steps {
