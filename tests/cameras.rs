@@ -3,7 +3,7 @@
 use harness::camera::{raycast_depth, rlbench_cameras, CameraSpec};
 use harness::math::{DPose3, DQuat, DVec3};
 use harness::pointcloud::PointCloud;
-use harness::render::{CameraImage, Renderer};
+use harness::render::{CameraImage, DepthReadback, Renderer};
 use harness::robot::{top_down, Robot};
 use harness::scenarios;
 use harness::scene::SceneBuilder;
@@ -89,6 +89,41 @@ fn depth_matches_ray_casting_with_the_wrist_camera_close_to_an_object() {
     let wrist = &render(&world, &rlbench_cameras(128, 128))[3];
     let near = wrist.depth.iter().filter(|&&d| d < 0.2).count();
     assert!(near > 1000, "only {near} wrist pixels nearer than 20 cm");
+}
+
+/// Depth read from the depth buffer and depth written into a second target by the shader
+/// (the way for adapters that cannot copy a depth buffer): each matches ray casting, they give
+/// the same colours, and pixels that hit nothing are `far` in both.
+#[test]
+fn both_depth_readbacks_match_ray_casting_and_each_other() {
+    let mut world = SceneBuilder::new(scenarios::render_scene(3).unwrap());
+    let target = DPose3::from_parts(DVec3::new(0.3, 0.1, TABLE_TOP + 0.2), top_down(-0.3));
+    let q = world.robot.ik(&target, &world.robot.home.clone())[0].clone();
+    world.set_arm_configuration(&q);
+    let cams = rlbench_cameras(128, 128);
+    let mut images = Vec::new();
+    for readback in [DepthReadback::DepthBuffer, DepthReadback::ValueTarget] {
+        let mut r =
+            Renderer::with_depth_readback(128, 128, 4, Some(readback)).expect("a wgpu adapter that copies depth");
+        assert_eq!(r.depth_readback(), readback);
+        let views = r.render(&world, &cams).unwrap();
+        for (img, cam) in views.iter().zip(&cams) {
+            let (frac, n) = agreement(img, &raycast_depth(&world, cam));
+            assert!(frac >= 0.99, "{readback:?}, {}: only {:.2}% of {n} pixels within 1 mm", cam.name, frac * 100.0);
+        }
+        images.push(views);
+    }
+    for (a, b) in images[0].iter().zip(&images[1]) {
+        assert!(a.rgb == b.rgb, "{}: the colours differ between the readbacks", a.name);
+        let far = a.far as f32;
+        let misses: Vec<bool> = a.depth.iter().map(|&d| d == far).collect();
+        assert_eq!(misses, b.depth.iter().map(|&d| d == far).collect::<Vec<_>>(), "{}: misses differ", a.name);
+        let close = a.depth.iter().zip(&b.depth).filter(|(x, y)| (*x - *y).abs() <= 1e-4).count();
+        assert!(close * 1000 >= a.depth.len() * 999, "{}: only {close} pixels agree within 0.1 mm", a.name);
+    }
+    // The front camera looks over the table's far edge: some of its pixels hit nothing.
+    let front = images[0].iter().find(|i| i.name == "front").unwrap();
+    assert!(front.depth.iter().any(|&d| d == front.far as f32), "no front pixel hits nothing");
 }
 
 /// A robot standing far from the table, so the scene bounds hold only the table and what is

@@ -1,7 +1,8 @@
 //! Headless wgpu rendering of the world's visual geometry into RGB and metric depth.
 //!
 //! All cameras render into one atlas (camera k at x offset k * width) in a single pass, and
-//! two copies bring colour and depth back. Geometry is uploaded once per scene; each frame
+//! two copies bring colour and depth back: the depth test's own buffer where the adapter can
+//! copy it ([`DepthReadback`]). Geometry is uploaded once per scene; each frame
 //! writes only the model matrices and camera matrices. Every vertex carries the index of its
 //! part (one link visual, object part or fixture), whose pose and colour the shader looks up,
 //! so a camera draws up to 128 parts in one or two draw calls (outward-wound, two-sided): on a
@@ -70,6 +71,18 @@ enum Source {
     Static(usize),
 }
 
+/// How a frame's depth comes back to the host.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DepthReadback {
+    /// The depth test's buffer is copied back and its window depth turned into metric depth
+    /// on the host: the fragment shader writes one target. On a software adapter a second
+    /// target is a second store per fragment and a second tile buffer to clear and write out.
+    DepthBuffer,
+    /// The fragment shader writes metric depth into a second, R32Uint target, which is copied
+    /// back: for adapters that cannot copy a depth texture to a buffer (wgpu's GL backend).
+    ValueTarget,
+}
+
 /// One piece of geometry with its own pose and colour.
 struct Part {
     source: Source,
@@ -117,7 +130,8 @@ pub struct Renderer {
     height: u32,
     slots: u32,
     color: wgpu::Texture,
-    depth_value: wgpu::Texture,
+    /// The R32Uint target of [`DepthReadback::ValueTarget`]; `None` with the depth buffer's.
+    depth_value: Option<wgpu::Texture>,
     depth_test: wgpu::Texture,
     readback: wgpu::Buffer,
     row_bytes: u32,
@@ -129,7 +143,7 @@ pub struct Renderer {
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_VALUE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_TEST_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-const CAMERA_UNIFORM_BYTES: u64 = 64 * 2 + 16;
+const CAMERA_UNIFORM_BYTES: u64 = 64 + 16;
 const MODEL_UNIFORM_BYTES: u64 = 64 + 16;
 /// Parts whose poses one bind of the model array holds (the shader's array length): 128 of
 /// 80 bytes fill 10 KiB, within the 16 KiB every adapter binds, and a multiple of the 256-byte
@@ -187,8 +201,20 @@ fn shared_vertices(triangles: &[Vertex]) -> (Vec<Vertex>, Vec<u32>) {
 
 impl Renderer {
     /// A renderer for up to `slots` cameras of `width` x `height`. Uses a GPU when there is
-    /// one, else a software adapter (Mesa's lavapipe or llvmpipe).
+    /// one, else a software adapter (Mesa's lavapipe or llvmpipe). Depth comes back through
+    /// the depth buffer where the adapter can copy it, else through a second target.
     pub fn new(width: u32, height: u32, slots: u32) -> Result<Self, RenderError> {
+        Self::with_depth_readback(width, height, slots, None)
+    }
+
+    /// [`Renderer::new`] with the depth readback chosen (`None`: the adapter's best). An adapter
+    /// that cannot copy its depth buffer refuses [`DepthReadback::DepthBuffer`].
+    pub fn with_depth_readback(
+        width: u32,
+        height: u32,
+        slots: u32,
+        readback: Option<DepthReadback>,
+    ) -> Result<Self, RenderError> {
         if width == 0 || height == 0 || slots == 0 {
             return Err(RenderError(format!("invalid image size {width}x{height} for {slots} cameras")));
         }
@@ -206,6 +232,19 @@ impl Renderer {
             ))
         })?;
         let info = adapter.get_info();
+        let copies_depth =
+            adapter.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::DEPTH_TEXTURE_AND_BUFFER_COPIES);
+        let depth_readback = match readback {
+            Some(DepthReadback::DepthBuffer) if !copies_depth => {
+                return Err(RenderError(format!(
+                    "the adapter \"{}\" ({:?}) cannot copy its depth buffer back; use DepthReadback::ValueTarget",
+                    info.name, info.backend
+                )))
+            }
+            Some(r) => r,
+            None if copies_depth => DepthReadback::DepthBuffer,
+            None => DepthReadback::ValueTarget,
+        };
         if info.device_type == wgpu::DeviceType::Cpu {
             keep_freed_heap_memory();
         }
@@ -260,6 +299,31 @@ impl Renderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32],
         };
+        let (fragment_entry, fragment_targets): (&str, &[Option<wgpu::ColorTargetState>]) = match depth_readback {
+            DepthReadback::DepthBuffer => (
+                "fs_colour",
+                &[Some(wgpu::ColorTargetState {
+                    format: COLOR_FORMAT,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            ),
+            DepthReadback::ValueTarget => (
+                "fs_colour_and_depth",
+                &[
+                    Some(wgpu::ColorTargetState {
+                        format: COLOR_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    }),
+                    Some(wgpu::ColorTargetState {
+                        format: DEPTH_VALUE_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    }),
+                ],
+            ),
+        };
         let pipeline = |cull_mode| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("kt pipeline"),
@@ -276,16 +340,17 @@ impl Renderer {
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: DEPTH_TEST_FORMAT,
                     depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    // Reversed depth (near 1, far 0, below): nearer is greater.
+                    depth_compare: Some(wgpu::CompareFunction::Greater),
                     stencil: Default::default(),
                     bias: Default::default(),
                 }),
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState {
                     module: &shader,
-                    entry_point: Some("fs_main"),
+                    entry_point: Some(fragment_entry),
                     compilation_options: Default::default(),
-                    targets: &[Some(COLOR_FORMAT.into()), Some(DEPTH_VALUE_FORMAT.into())],
+                    targets: fragment_targets,
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -323,8 +388,13 @@ impl Renderer {
         };
         let out_usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
         let color = target(COLOR_FORMAT, out_usage, "colour");
-        let depth_value = target(DEPTH_VALUE_FORMAT, out_usage, "depth value");
-        let depth_test = target(DEPTH_TEST_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, "depth test");
+        let (depth_value, depth_test) = match depth_readback {
+            DepthReadback::DepthBuffer => (None, target(DEPTH_TEST_FORMAT, out_usage, "depth test")),
+            DepthReadback::ValueTarget => (
+                Some(target(DEPTH_VALUE_FORMAT, out_usage, "depth value")),
+                target(DEPTH_TEST_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, "depth test"),
+            ),
+        };
         let row_bytes = align(width as u64 * slots as u64 * 4, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64) as u32;
         let readback = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
@@ -361,6 +431,15 @@ impl Renderer {
     /// The adapter in use, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
     pub fn adapter_name(&self) -> String {
         format!("{} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
+    }
+
+    /// How depth comes back: through the depth buffer or a second target.
+    pub fn depth_readback(&self) -> DepthReadback {
+        if self.depth_value.is_some() {
+            DepthReadback::ValueTarget
+        } else {
+            DepthReadback::DepthBuffer
+        }
     }
 
     pub fn is_software(&self) -> bool {
@@ -545,23 +624,26 @@ impl Renderer {
             let view = pose.inverse().to_mat4();
             let k_ = cam.intrinsics();
             let (w, h, n, f) = (cam.width as f64, cam.height as f64, cam.near, cam.far);
-            // OpenCV camera frame to wgpu clip space (NDC y up, z in [0, 1]).
+            // OpenCV camera frame to wgpu clip space (NDC y up), with reversed depth: window
+            // depth n (f - z) / (z (f - n)), 1 at the near plane and 0 at the far one. Floats
+            // are densest near 0, which spreads their precision over distance about evenly;
+            // the usual f (z - n) / (z (f - n)) leaves steps of 0.1 mm and more 2 m away, and
+            // an atlas slot's offset then changes the depth of a pixel.
             let proj = glamx::DMat4::from_cols_array_2d(&[
                 [2.0 * k_.fx / w, 0.0, 0.0, 0.0],
                 [0.0, -2.0 * k_.fy / h, 0.0, 0.0],
-                [2.0 * k_.cx / w - 1.0, 1.0 - 2.0 * k_.cy / h, f / (f - n), 1.0],
-                [0.0, 0.0, -f * n / (f - n), 0.0],
+                [2.0 * k_.cx / w - 1.0, 1.0 - 2.0 * k_.cy / h, -n / (f - n), 1.0],
+                [0.0, 0.0, f * n / (f - n), 0.0],
             ]);
             let light = (DMat3::from_quat(pose.rotation) * glamx::DVec3::new(0.3, 0.5, 1.0)).normalize();
             let mut bytes = Vec::with_capacity(CAMERA_UNIFORM_BYTES as usize);
             bytes.extend_from_slice(bytemuck::cast_slice(&(proj * view).as_mat4().to_cols_array()));
-            bytes.extend_from_slice(bytemuck::cast_slice(&view.as_mat4().to_cols_array()));
             bytes.extend_from_slice(bytemuck::cast_slice(&[light.x as f32, light.y as f32, light.z as f32, 0.0]));
             self.queue.write_buffer(&self.cameras[k].0, 0, &bytes);
         }
 
         let color_view = self.color.create_view(&Default::default());
-        let depth_value_view = self.depth_value.create_view(&Default::default());
+        let depth_value_view = self.depth_value.as_ref().map(|t| t.create_view(&Default::default()));
         let depth_test_view = self.depth_test.create_view(&Default::default());
         let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         {
@@ -574,8 +656,8 @@ impl Renderer {
                         resolve_target: None,
                         ops: wgpu::Operations { load: wgpu::LoadOp::Clear(BACKGROUND), store: wgpu::StoreOp::Store },
                     }),
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: &depth_value_view,
+                    depth_value_view.as_ref().map(|view| wgpu::RenderPassColorAttachment {
+                        view,
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
@@ -583,10 +665,13 @@ impl Renderer {
                             store: wgpu::StoreOp::Store,
                         },
                     }),
-                ],
+                ][..if depth_value_view.is_some() { 2 } else { 1 }],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &depth_test_view,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(0.0),
+                        store: if depth_value_view.is_some() { wgpu::StoreOp::Discard } else { wgpu::StoreOp::Store },
+                    }),
                     stencil_ops: None,
                 }),
                 timestamp_writes: None,
@@ -616,11 +701,23 @@ impl Renderer {
                 }
             }
         }
-        // Only the slots drawn are copied back.
-        let extent = wgpu::Extent3d { width: self.width * total as u32, height: self.height, depth_or_array_layers: 1 };
-        for (i, tex) in [&self.color, &self.depth_value].into_iter().enumerate() {
+        // Only the slots drawn are copied back, except from a depth buffer: wgpu copies a depth
+        // texture only whole.
+        let drawn = wgpu::Extent3d { width: self.width * total as u32, height: self.height, depth_or_array_layers: 1 };
+        let whole = wgpu::Extent3d { width: self.width * self.slots, ..drawn };
+        let depth_source = match &self.depth_value {
+            Some(value) => (value.as_image_copy(), drawn),
+            None => (
+                wgpu::TexelCopyTextureInfo {
+                    aspect: wgpu::TextureAspect::DepthOnly,
+                    ..self.depth_test.as_image_copy()
+                },
+                whole,
+            ),
+        };
+        for (i, (source, extent)) in [(self.color.as_image_copy(), drawn), depth_source].into_iter().enumerate() {
             encoder.copy_texture_to_buffer(
-                tex.as_image_copy(),
+                source,
                 wgpu::TexelCopyBufferInfo {
                     buffer: &self.readback,
                     layout: wgpu::TexelCopyBufferLayout {
@@ -648,6 +745,7 @@ impl Renderer {
         let images = {
             let data = self.readback.get_mapped_range(..).map_err(|e| RenderError(format!("readback: {e}")))?;
             let plane = self.row_bytes as usize * self.height as usize;
+            let value_target = self.depth_value.is_some();
             let mut slot = 0usize;
             let mut images = Vec::with_capacity(frames.len());
             for (_, cameras) in frames {
@@ -659,6 +757,10 @@ impl Renderer {
                     let mut rgb = Vec::with_capacity(n * 3);
                     let mut depth = Vec::with_capacity(n);
                     let far = cam.far as f32;
+                    // The depth buffer holds window depth d = n (f - z) / (z (f - n)) (the
+                    // projection above), so z = f n / (n + d (f - n)); 0 is the cleared value.
+                    let (n_, f_) = (cam.near as f32, cam.far as f32);
+                    let metric = |d: f32| if d <= 0.0 { far } else { f_ * n_ / (n_ + d * (f_ - n_)) };
                     for v in 0..self.height as usize {
                         let row = v * self.row_bytes as usize + k * self.width as usize * 4;
                         let span = row..row + self.width as usize * 4;
@@ -668,7 +770,11 @@ impl Renderer {
                         // 0 is the cleared value: nothing was drawn there. Every row and
                         // camera starts at a multiple of 4 bytes, so they read as u32 in place.
                         let bits: &[u32] = bytemuck::cast_slice(&data[plane + span.start..plane + span.end]);
-                        depth.extend(bits.iter().map(|&b| if b == 0 { far } else { f32::from_bits(b) }));
+                        if value_target {
+                            depth.extend(bits.iter().map(|&b| if b == 0 { far } else { f32::from_bits(b) }));
+                        } else {
+                            depth.extend(bits.iter().map(|&b| metric(f32::from_bits(b))));
+                        }
                     }
                     views.push(CameraImage {
                         name: cam.name.clone(),

@@ -1,9 +1,9 @@
-// Diffuse shading into an RGBA8 target and linear camera-frame depth, bit-cast into an
-// R32Uint target (the one depth readback path that works on Vulkan and GL alike).
+// Diffuse shading into an RGBA8 target. Depth comes back through the depth buffer
+// (fs_colour), or, where the adapter cannot copy that (wgpu's GL backend), as linear
+// camera-frame depth bit-cast into a second, R32Uint target (fs_colour_and_depth).
 
 struct Camera {
     view_proj: mat4x4<f32>,
-    view: mat4x4<f32>,
     light_dir: vec4<f32>,
 };
 
@@ -19,8 +19,9 @@ struct Model {
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) normal: vec3<f32>,
-    @location(1) depth: f32,
-    @location(2) @interpolate(flat) color: vec4<f32>,
+    // Per-vertex outputs are set up per triangle and interpolated per fragment: a software
+    // rasteriser's work grows with them, so there are no more than the shading needs.
+    @location(1) @interpolate(flat) color: vec3<f32>,
 };
 
 @vertex
@@ -30,9 +31,20 @@ fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @lo
     var out: VsOut;
     out.clip = cam.view_proj * world;
     out.normal = (obj.model * vec4<f32>(normal, 0.0)).xyz;
-    out.depth = (cam.view * world).z;
-    out.color = obj.color;
+    out.color = obj.color.rgb;
     return out;
+}
+
+fn shaded(in: VsOut) -> vec4<f32> {
+    // Meshes are drawn two-sided and their normals may face either way: light both sides alike.
+    let diffuse = abs(dot(normalize(in.normal), cam.light_dir.xyz));
+    let shade = 0.35 + 0.65 * diffuse;
+    return vec4<f32>(in.color * shade, 1.0);
+}
+
+@fragment
+fn fs_colour(in: VsOut) -> @location(0) vec4<f32> {
+    return shaded(in);
 }
 
 struct FsOut {
@@ -41,12 +53,11 @@ struct FsOut {
 };
 
 @fragment
-fn fs_main(in: VsOut) -> FsOut {
-    // Meshes are drawn two-sided and their normals may face either way: light both sides alike.
-    let diffuse = abs(dot(normalize(in.normal), cam.light_dir.xyz));
-    let shade = 0.35 + 0.65 * diffuse;
+fn fs_colour_and_depth(in: VsOut) -> FsOut {
     var out: FsOut;
-    out.color = vec4<f32>(in.color.rgb * shade, 1.0);
-    out.depth = bitcast<u32>(in.depth);
+    out.color = shaded(in);
+    // A fragment's position.w is 1 / clip w, and clip w is the camera-frame depth (the
+    // projection's last row), interpolated perspective-correctly.
+    out.depth = bitcast<u32>(1.0 / in.clip.w);
     return out;
 }
