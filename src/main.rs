@@ -823,6 +823,18 @@ struct TrainRun<'a> {
     augmentation: harness::demo::DemoAugmentation,
 }
 
+/// Which demo frames a run trains on, in words: "keyframes only", or "a sample every K dense
+/// frames too[ unless within D m of its keyframe]".
+fn augmentation_label(a: harness::demo::DemoAugmentation) -> String {
+    match a {
+        harness::demo::DemoAugmentation { every: 0, .. } => "keyframes only".to_string(),
+        harness::demo::DemoAugmentation { every, min_distance } => format!(
+            "a sample every {every} dense frames too{}",
+            if min_distance > 0.0 { format!(" unless within {min_distance} m of its keyframe") } else { String::new() }
+        ),
+    }
+}
+
 /// `policy::data::load_demo_samples`, each skipped file reported as it is skipped.
 fn load_samples(
     t: &policy::Transporter,
@@ -857,12 +869,27 @@ fn train(task: &str, demos: &std::path::Path, config: &str, set: &[String], run:
                 differences.join(", ")
             );
         }
+        match t.demo_augmentation {
+            Some(recorded) if recorded != run.augmentation => bail!(
+                "{}: the checkpoint was trained on {}; resume it with the same --demo-augmentation-every and --demo-augmentation-min-distance (asked: {})",
+                out.display(),
+                augmentation_label(recorded),
+                augmentation_label(run.augmentation)
+            ),
+            Some(_) => {}
+            None => println!(
+                "{}: the checkpoint does not record its demo augmentation (written before it was); going on with {}",
+                out.display(),
+                augmentation_label(run.augmentation)
+            ),
+        }
         println!("resuming {} at step {} of {}", out.display(), t.step, run.steps);
         t
     } else {
         policy::Transporter::new(cfg.clone(), run.seed).map_err(|e| anyhow::anyhow!("config {config}: {e}"))?
     };
     t.task = Some(task.to_string());
+    t.demo_augmentation = Some(run.augmentation);
     let train = load_samples(&t, demos, task, harness::demo::Split::Train, run.skip_bad, run.augmentation)?;
     let held_out = match run.validation {
         Some((d, every)) => {
@@ -885,16 +912,9 @@ fn train(task: &str, demos: &std::path::Path, config: &str, set: &[String], run:
         train.dir.display(),
         train.outside,
         train.skipped,
-        match run.augmentation {
-            harness::demo::DemoAugmentation { every: 0, .. } => String::new(),
-            harness::demo::DemoAugmentation { every, min_distance } => format!(
-                ", a sample every {every} dense frames too{}",
-                if min_distance > 0.0 {
-                    format!(" unless within {min_distance} m of its keyframe")
-                } else {
-                    String::new()
-                }
-            ),
+        match run.augmentation.every {
+            0 => String::new(),
+            _ => format!(", {}", augmentation_label(run.augmentation)),
         }
     );
     if t.step >= run.steps {

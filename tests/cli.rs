@@ -200,6 +200,38 @@ fn bad_counts_and_task_lists_are_refused_by_name() {
             "--set lerning_rate=1e-3: unknown key \"lerning_rate\"",
         ),
         (vec!["bench", "policy", "--set", "use_mask=2"], "key \"model.use_mask\" is 2; it must be true or false"),
+        (
+            vec!["train", "--task", "push_buttons", "--demos", o, "--out", o, "--demo-augmentation-min-distance=-1"],
+            "--demo-augmentation-min-distance must be a finite number of metres, at least 0 (got -1)",
+        ),
+        (
+            vec![
+                "train",
+                "--task",
+                "push_buttons",
+                "--demos",
+                o,
+                "--out",
+                o,
+                "--demo-augmentation-min-distance",
+                "NaN",
+            ],
+            "--demo-augmentation-min-distance must be a finite number of metres, at least 0 (got NaN)",
+        ),
+        (
+            vec![
+                "train",
+                "--task",
+                "push_buttons",
+                "--demos",
+                o,
+                "--out",
+                o,
+                "--demo-augmentation-min-distance",
+                "0.05",
+            ],
+            "so it needs --demo-augmentation-every K",
+        ),
     ] {
         let (code, _, err) = kt(&args);
         assert_ne!(code, 0, "{args:?} was accepted");
@@ -273,6 +305,24 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
     let (code, out, err) = resume(&["--set", "learning_rate=5e-4"]);
     assert_eq!(code, 0, "{out}\n{err}");
     assert!(out.contains("already at step 3"), "{out}");
+    // The checkpoint records the demo frames it trained on: other ones are refused, naming both.
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(pb.join("state.json")).unwrap()).unwrap();
+    assert_eq!(state["demo_augmentation"], serde_json::json!({ "every": 0, "min_distance": 0.0 }), "{state}");
+    let (code, _, err) = resume(&[
+        "--set",
+        "learning_rate=5e-4",
+        "--demo-augmentation-every",
+        "3",
+        "--demo-augmentation-min-distance",
+        "0.05",
+    ]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("trained on keyframes only;")
+            && err.contains("(asked: a sample every 3 dense frames too unless within 0.05 m of its keyframe)"),
+        "{err}"
+    );
     // Training demos given as held-out ones are refused by their split.
     let (code, _, err) = kt(&[
         "train",

@@ -8,6 +8,7 @@ use burn::config::Config;
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
+use harness::demo::DemoAugmentation;
 use harness::math::{DPose3, DQuat, DVec3};
 use harness::voxel::{VoxelGrid, CH_OCCUPANCY, CH_RGB};
 use rand::{Rng, SeedableRng};
@@ -80,6 +81,10 @@ pub struct Transporter {
     pub seed: u64,
     /// The task whose demos trained it; evaluation on another task is refused.
     pub task: Option<String>,
+    /// Which dense demo frames the run trained on besides the keyframes, so that a resumed
+    /// run that would train on other samples is refused. `None`: not recorded (a fresh model,
+    /// or a checkpoint written before it was).
+    pub demo_augmentation: Option<DemoAugmentation>,
     pub device: Device,
 }
 
@@ -140,7 +145,17 @@ impl Transporter {
         let device = compute_device().autodiff();
         let model = seeded_model(&config.model, &device, seed);
         let geometry = Geometry::new(&config.model);
-        Ok(Self { optimizer: AdamConfig::new().init(), config, geometry, model, step: 0, seed, task: None, device })
+        Ok(Self {
+            optimizer: AdamConfig::new().init(),
+            config,
+            geometry,
+            model,
+            step: 0,
+            seed,
+            task: None,
+            demo_augmentation: None,
+            device,
+        })
     }
 
     /// Each sample's loss (teacher-forced) under `model` on `device` (the trainer's own with
@@ -393,7 +408,10 @@ impl Transporter {
         self.config.save(tmp.join("config.json")).map_err(|e| err("config.json", &e))?;
         self.model.clone().save_file(tmp.join("model.bpk")).map_err(|e| err("model.bpk", &e))?;
         self.optimizer.save(tmp.join("optimizer.bpk")).map_err(|e| err("optimizer.bpk", &e))?;
-        let state = serde_json::json!({ "step": self.step, "seed": self.seed, "task": self.task });
+        let mut state = serde_json::json!({ "step": self.step, "seed": self.seed, "task": self.task });
+        if let Some(a) = self.demo_augmentation {
+            state["demo_augmentation"] = serde_json::json!({ "every": a.every, "min_distance": a.min_distance });
+        }
         std::fs::write(tmp.join("state.json"), state.to_string()).map_err(|e| err("state.json", &e))?;
         let mut sums = serde_json::Map::new();
         for file in CHECKSUMMED {
@@ -417,7 +435,17 @@ impl Transporter {
             .load(dir.join("optimizer.bpk"))
             .map_err(|e| CheckpointError(format!("{}: optimizer.bpk: {e}", dir.display())))?;
         let geometry = Geometry::new(&config.model);
-        Ok(Self { config, geometry, model, optimizer, step: state.step, seed: state.seed, task: state.task, device })
+        Ok(Self {
+            config,
+            geometry,
+            model,
+            optimizer,
+            step: state.step,
+            seed: state.seed,
+            task: state.task,
+            demo_augmentation: state.demo_augmentation,
+            device,
+        })
     }
 
     pub fn checkpoint_paths(dir: &Path) -> [PathBuf; 5] {
@@ -490,6 +518,7 @@ pub(crate) struct RunState {
     pub step: usize,
     pub seed: u64,
     pub task: Option<String>,
+    pub demo_augmentation: Option<DemoAugmentation>,
 }
 
 /// A checkpoint's config, its weights on `device` and its run state, after checking every
@@ -543,10 +572,22 @@ pub(crate) fn read_checkpoint(
     let number = |key: &str| {
         state[key].as_u64().ok_or_else(|| bad(format!("state.json: \"{key}\" is missing or not a whole number")))
     };
+    let demo_augmentation = match &state["demo_augmentation"] {
+        serde_json::Value::Null => None,
+        a => {
+            let every = a["every"].as_u64();
+            let min_distance = a["min_distance"].as_f64().filter(|d| d.is_finite() && *d >= 0.0);
+            match (every, min_distance) {
+                (Some(every), Some(min_distance)) => Some(DemoAugmentation { every: every as usize, min_distance }),
+                _ => return Err(bad(format!("state.json: \"demo_augmentation\" is {a}; it must be {{\"every\": a whole number, \"min_distance\": metres, at least 0}}"))),
+            }
+        }
+    };
     let run = RunState {
         step: number("step")? as usize,
         seed: number("seed")?,
         task: state["task"].as_str().map(str::to_string),
+        demo_augmentation,
     };
     Ok((config, model, run))
 }
