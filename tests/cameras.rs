@@ -103,8 +103,16 @@ fn both_depth_readbacks_match_ray_casting_and_each_other() {
     let cams = rlbench_cameras(128, 128);
     let mut images = Vec::new();
     for readback in [DepthReadback::DepthBuffer, DepthReadback::ValueTarget] {
-        let mut r =
-            Renderer::with_depth_readback(128, 128, 4, Some(readback)).expect("a wgpu adapter that copies depth");
+        let mut r = match Renderer::with_depth_readback(128, 128, 4, Some(readback)) {
+            Ok(r) => r,
+            // An adapter that cannot copy a depth buffer (wgpu's GL backend) refuses the first,
+            // naming the other; the second is then what every other test here uses.
+            Err(e) if readback == DepthReadback::DepthBuffer => {
+                assert!(e.to_string().contains("ValueTarget"), "{e}");
+                continue;
+            }
+            Err(e) => panic!("{e}"),
+        };
         assert_eq!(r.depth_readback(), readback);
         let views = r.render(&world, &cams).unwrap();
         for (img, cam) in views.iter().zip(&cams) {
@@ -112,6 +120,9 @@ fn both_depth_readbacks_match_ray_casting_and_each_other() {
             assert!(frac >= 0.99, "{readback:?}, {}: only {:.2}% of {n} pixels within 1 mm", cam.name, frac * 100.0);
         }
         images.push(views);
+    }
+    if images.len() < 2 {
+        return;
     }
     for (a, b) in images[0].iter().zip(&images[1]) {
         assert!(a.rgb == b.rgb, "{}: the colours differ between the readbacks", a.name);

@@ -143,7 +143,7 @@ pub struct Renderer {
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_VALUE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_TEST_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-const CAMERA_UNIFORM_BYTES: u64 = 64 + 16;
+const CAMERA_UNIFORM_BYTES: u64 = 64 + 16 + 16;
 const MODEL_UNIFORM_BYTES: u64 = 64 + 16;
 /// Parts whose poses one bind of the model array holds (the shader's array length): 128 of
 /// 80 bytes fill 10 KiB, within the 16 KiB every adapter binds, and a multiple of the 256-byte
@@ -626,9 +626,10 @@ impl Renderer {
             let (w, h, n, f) = (cam.width as f64, cam.height as f64, cam.near, cam.far);
             // OpenCV camera frame to wgpu clip space (NDC y up), with reversed depth: window
             // depth n (f - z) / (z (f - n)), 1 at the near plane and 0 at the far one. Floats
-            // are densest near 0, which spreads their precision over distance about evenly;
-            // the usual f (z - n) / (z (f - n)) leaves steps of 0.1 mm and more 2 m away, and
-            // an atlas slot's offset then changes the depth of a pixel.
+            // are densest near 0, which spreads their precision over distance about evenly.
+            // With the usual f (z - n) / (z (f - n)), 3.5 % of a front view's pixels about 2 m
+            // away came back more than 0.1 mm from the camera-frame depth, and drawing a camera
+            // in another atlas slot moved some pixels' depth by more than 0.1 mm.
             let proj = glamx::DMat4::from_cols_array_2d(&[
                 [2.0 * k_.fx / w, 0.0, 0.0, 0.0],
                 [0.0, -2.0 * k_.fy / h, 0.0, 0.0],
@@ -639,6 +640,7 @@ impl Renderer {
             let mut bytes = Vec::with_capacity(CAMERA_UNIFORM_BYTES as usize);
             bytes.extend_from_slice(bytemuck::cast_slice(&(proj * view).as_mat4().to_cols_array()));
             bytes.extend_from_slice(bytemuck::cast_slice(&[light.x as f32, light.y as f32, light.z as f32, 0.0]));
+            bytes.extend_from_slice(bytemuck::cast_slice(&[n as f32, f as f32, 0.0, 0.0]));
             self.queue.write_buffer(&self.cameras[k].0, 0, &bytes);
         }
 

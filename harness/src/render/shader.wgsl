@@ -5,6 +5,8 @@
 struct Camera {
     view_proj: mat4x4<f32>,
     light_dir: vec4<f32>,
+    // x: near, y: far (m).
+    depth_range: vec4<f32>,
 };
 
 struct Model {
@@ -56,8 +58,12 @@ struct FsOut {
 fn fs_colour_and_depth(in: VsOut) -> FsOut {
     var out: FsOut;
     out.color = shaded(in);
-    // A fragment's position.w is 1 / clip w, and clip w is the camera-frame depth (the
-    // projection's last row), interpolated perspective-correctly.
-    out.depth = bitcast<u32>(1.0 / in.clip.w);
+    // A fragment's position.z is its window depth d = n (f - z) / (z (f - n)) on every
+    // backend (the renderer's reversed projection; position.w is not: HLSL gives clip w where
+    // the others give its reciprocal), so z = f n / (n + d (f - n)), as the host converts the
+    // depth buffer.
+    let n = cam.depth_range.x;
+    let f = cam.depth_range.y;
+    out.depth = bitcast<u32>(f * n / (n + in.clip.z * (f - n)));
     return out;
 }
