@@ -179,6 +179,12 @@ fn an_installed_kt_finds_its_scenes_without_the_source_tree() {
 fn bad_counts_and_task_lists_are_refused_by_name() {
     let out = Scratch::absent("kt-cli-flags");
     let o = out.to_str().unwrap();
+    // `kt train` on push_buttons with `extra` flags.
+    let train_with = |extra: &[&'static str]| {
+        let mut args = vec!["train", "--task", "push_buttons", "--demos", o, "--out", o];
+        args.extend_from_slice(extra);
+        args
+    };
     for (args, expected) in [
         (
             vec!["eval", "--task", "push_buttons,push_buttons", "--episodes", "1", "--out", o],
@@ -201,37 +207,14 @@ fn bad_counts_and_task_lists_are_refused_by_name() {
         ),
         (vec!["bench", "policy", "--set", "use_mask=2"], "key \"model.use_mask\" is 2; it must be true or false"),
         (
-            vec!["train", "--task", "push_buttons", "--demos", o, "--out", o, "--demo-augmentation-min-distance=-1"],
+            train_with(&["--demo-augmentation-min-distance=-1"]),
             "--demo-augmentation-min-distance must be a finite number of metres, at least 0 (got -1)",
         ),
         (
-            vec![
-                "train",
-                "--task",
-                "push_buttons",
-                "--demos",
-                o,
-                "--out",
-                o,
-                "--demo-augmentation-min-distance",
-                "NaN",
-            ],
+            train_with(&["--demo-augmentation-min-distance", "NaN"]),
             "--demo-augmentation-min-distance must be a finite number of metres, at least 0 (got NaN)",
         ),
-        (
-            vec![
-                "train",
-                "--task",
-                "push_buttons",
-                "--demos",
-                o,
-                "--out",
-                o,
-                "--demo-augmentation-min-distance",
-                "0.05",
-            ],
-            "so it needs --demo-augmentation-every K",
-        ),
+        (train_with(&["--demo-augmentation-min-distance", "0.05"]), "so it needs --demo-augmentation-every K"),
     ] {
         let (code, _, err) = kt(&args);
         assert_ne!(code, 0, "{args:?} was accepted");

@@ -299,30 +299,11 @@ impl Renderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32],
         };
-        let (fragment_entry, fragment_targets): (&str, &[Option<wgpu::ColorTargetState>]) = match depth_readback {
-            DepthReadback::DepthBuffer => (
-                "fs_colour",
-                &[Some(wgpu::ColorTargetState {
-                    format: COLOR_FORMAT,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            ),
-            DepthReadback::ValueTarget => (
-                "fs_colour_and_depth",
-                &[
-                    Some(wgpu::ColorTargetState {
-                        format: COLOR_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    }),
-                    Some(wgpu::ColorTargetState {
-                        format: DEPTH_VALUE_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    }),
-                ],
-            ),
+        let colour_target: Option<wgpu::ColorTargetState> = Some(COLOR_FORMAT.into());
+        let with_value_target = [colour_target.clone(), Some(DEPTH_VALUE_FORMAT.into())];
+        let (fragment_entry, fragment_targets) = match depth_readback {
+            DepthReadback::DepthBuffer => ("fs_colour", std::slice::from_ref(&colour_target)),
+            DepthReadback::ValueTarget => ("fs_colour_and_depth", &with_value_target[..]),
         };
         let pipeline = |cull_mode| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
