@@ -2,7 +2,7 @@
 //! inference and SGD-step times on the backend the build selects.
 
 use crate::config::TrainingConfig;
-use crate::fast_conv::{layer_timings, product_work, ProductWork};
+use crate::fast_conv::{correlation_grad_timings, layer_timings, product_work, ProductWork};
 use crate::train::{backend_name, synthetic_sample, Transporter};
 use harness::bench::{peak_resident_bytes, repeat_times, BenchRow};
 
@@ -102,6 +102,19 @@ pub fn policy_benchmarks(
                 detail: format!(
                     "3^3, 16 to 16 channels, 4 x 24^3, forward, median of {repeats}; through im2col {:.2} ms \
                      ({:.1} GMAC/s), {:.2}x the direct time",
+                    im2col.median * 1e3,
+                    macs / im2col.median * 1e-9,
+                    im2col.median / direct.median
+                ),
+            });
+        }
+        for (label, direct, im2col, macs) in correlation_grad_timings(repeats).unwrap_or_default() {
+            rows.push(BenchRow {
+                name: "correlation weight gradient".into(),
+                value: format!("{:.2} ms, {:.1} GMAC/s", direct.median * 1e3, macs / direct.median * 1e-9),
+                detail: format!(
+                    "{label}, one sample, direct kernels, median of {repeats}; through im2col {:.2} ms ({:.1} GMAC/s), \
+                     {:.2}x the direct time",
                     im2col.median * 1e3,
                     macs / im2col.median * 1e-9,
                     im2col.median / direct.median

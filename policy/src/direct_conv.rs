@@ -7,8 +7,12 @@
 //! the copying into gemm's packing). Here the input is copied once, to channels-last with its
 //! padding (about the input's size), and each output block of 6 cells x 16 channels (or 12 x 8)
 //! keeps its sums in 12 AVX registers while the loop runs over taps and input channels,
-//! broadcasting one input value per cell. The weight gradient sums, per output line, tap and
-//! channel block, over the line's cells in registers.
+//! broadcasting one input value per cell. The weight gradient has two kernels (see
+//! `WeightGradOrder`): for the U-Nets' layers on large grids, output channels in vectors and
+//! sums per output line; for the correlations (125 or 729 taps, 36 or 72 rotations), input
+//! channels in vectors and sums over whole planes, one task per tap, with no partial gradients.
+//! The correlations' weight gradients went from 7 to 12 ms a sample through im2col or the
+//! first kernel to 1.4 to 2.8 ms (`kt bench policy`, results/speed_policy_products).
 //!
 //! `fast_conv` takes them for the forward pass of a layer, for its input gradient where that is
 //! the forward convolution of the output gradient with the flipped kernel (so the layer's input
@@ -31,9 +35,12 @@ const CHANNEL_ALIGN: usize = 8;
 /// Most partial weight gradients summed at the end: bounds their memory at the paper's widths.
 const MAX_GROUPS: usize = 16;
 
-/// Output channels per block (8 or 16) and the cells per block that keep 12 accumulators.
+/// Output channels per block (8 or 16) and the cells per block that keep 12 accumulators. The
+/// 16-channel block loads 8 values for 12 multiply-adds where the 8-channel one loads 13, and
+/// ran twice as fast: it is taken also where o is an odd multiple of 8 from 40 up (level 0's 72
+/// rotations), its last block half zero weights (at most a fifth of the work).
 fn block_of(o: usize) -> Option<(usize, usize)> {
-    if o % 16 == 0 {
+    if o % 16 == 0 || (o % 8 == 0 && o >= 40) {
         Some((16, 6))
     } else if o % 8 == 0 {
         Some((8, 12))
@@ -97,6 +104,23 @@ impl Shape {
         Some((Self { b, c, d, h, w, o, k: [kd, kh, kw], p, out, cp, wp }, ob, cells))
     }
 
+    /// The sizes for the weight gradient, whose kernel computes no blocks along a line: lines
+    /// padded by `p` only. `None` where the grid is empty or the kernel exceeds the padded grid.
+    fn unblocked(x: [usize; 5], wt: [usize; 5], p: usize) -> Option<Self> {
+        let [b, c, d, h, w] = x;
+        let [o, _, kd, kh, kw] = wt;
+        if b * c * d * h * w * o == 0 || !available() {
+            return None;
+        }
+        let padded = [d + 2 * p, h + 2 * p, w + 2 * p];
+        if padded[0] < kd || padded[1] < kh || padded[2] < kw {
+            return None;
+        }
+        let out = [padded[0] + 1 - kd, padded[1] + 1 - kh, padded[2] + 1 - kw];
+        let cp = c.div_ceil(CHANNEL_ALIGN) * CHANNEL_ALIGN;
+        Some(Self { b, c, d, h, w, o, k: [kd, kh, kw], p, out, cp, wp: padded[2] })
+    }
+
     fn dp(&self) -> usize {
         self.d + 2 * self.p
     }
@@ -148,15 +172,16 @@ fn pad_plane(x: &[f32], s: &Shape, bi: usize, z: usize, line: usize, dst: &mut [
     }
 }
 
-/// w [o, c, kd, kh, kw] as [o / ob][kd][kh][kw][c][ob]: one block's weights in the order its
-/// kernel reads them.
+/// w [o, c, kd, kh, kw] as [o / ob (rounded up)][kd][kh][kw][c][ob]: one block's weights in
+/// the order its kernel reads them, zero for the channels past o.
 fn pack_weights(w: &[f32], s: &Shape, ob: usize) -> Vec<f32> {
     let taps = s.taps();
-    let mut out = vec![0f32; s.o * s.c * taps];
-    for blk in 0..s.o / ob {
+    let blocks = s.o.div_ceil(ob);
+    let mut out = vec![0f32; blocks * ob * s.c * taps];
+    for blk in 0..blocks {
         for t in 0..taps {
             for ci in 0..s.c {
-                for j in 0..ob {
+                for j in 0..ob.min(s.o - blk * ob) {
                     out[((blk * taps + t) * s.c + ci) * ob + j] = w[((blk * ob + j) * s.c + ci) * taps + t];
                 }
             }
@@ -165,13 +190,13 @@ fn pack_weights(w: &[f32], s: &Shape, ob: usize) -> Vec<f32> {
     out
 }
 
-/// `dst` [cells, channels] from channel j's `cells` values at src[j * stride..]. Out of line so
-/// that a profile names it.
+/// `dst` [cells, padded] from channel j's `cells` values at src[j * stride..] for j < channels;
+/// the padded channels' values are left as they are. Out of line so that a profile names it.
 #[inline(never)]
-fn channels_last_plane(src: &[f32], stride: usize, channels: usize, cells: usize, dst: &mut [f32]) {
+fn channels_last_plane(src: &[f32], stride: usize, channels: usize, padded: usize, cells: usize, dst: &mut [f32]) {
     for j in 0..channels {
         for (t, v) in src[j * stride..j * stride + cells].iter().enumerate() {
-            dst[t * channels + j] = *v;
+            dst[t * padded + j] = *v;
         }
     }
 }
@@ -192,7 +217,7 @@ pub(crate) fn forward(
     let total = s.b * s.o * od * oh * ow;
     let mut out: Vec<f32> = Vec::with_capacity(total);
     let dst = SendPtr(out.as_mut_ptr());
-    let blocks = s.o / ob;
+    let blocks = s.o.div_ceil(ob);
     // One task per (batch item, output depth, channel block): it writes that block's channels
     // of that plane, which no other task touches.
     (0..s.b * od * blocks).into_par_iter().for_each(|item| {
@@ -222,8 +247,79 @@ pub(crate) fn forward(
     Some(out)
 }
 
+/// Register blocks of the weight gradient: (input-channel vectors of 8, output channels) per
+/// block, each keeping CV x NO sums. 12 sums hide the FMA latency best; 8 fit channel counts
+/// that 12 would pad by more.
+const WEIGHT_GRAD_BLOCKS: [(usize, usize); 4] = [(2, 6), (2, 4), (1, 12), (1, 8)];
+
+/// The weight gradient's register block for cp padded input channels and o output channels:
+/// among the blocks whose channel vectors divide cp, the one that pads o least (the most sums
+/// among equals), with o padded to a multiple of its output channels. `None` where padding o
+/// would waste over a quarter of the work.
+fn weight_grad_block(cp: usize, o: usize) -> Option<(usize, usize, usize)> {
+    let (cv, no) = WEIGHT_GRAD_BLOCKS
+        .into_iter()
+        .filter(|(cv, _)| cp % (8 * cv) == 0)
+        .min_by_key(|(cv, no)| (o.div_ceil(*no) * no, usize::MAX - cv * no))?;
+    let op = o.div_ceil(no) * no;
+    (4 * op <= 5 * o).then_some((cv, no, op))
+}
+
+/// Whether the weight gradient sums tap by tap over all planes (see [`weight_grad`]): where the
+/// plane groups' partial gradients would hold more floats than the padded input and the output
+/// gradient it would otherwise read once.
+fn sums_by_tap(s: &Shape, op: usize) -> bool {
+    let planes = s.b * s.out[0];
+    let partials = planes.min(MAX_GROUPS) * s.taps() * op * s.cp;
+    let inputs = s.b * s.dp() * s.strides()[0] + planes * s.out[1] * s.out[2] * op;
+    partials > inputs
+}
+
+/// How [`weight_grad`] sums, chosen by the shapes alone (so the result never depends on the
+/// machine).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum WeightGradOrder {
+    /// Output channels in vectors, sums per output line, plane groups' partials added in group
+    /// order ([`weight_grad_by_lines`]): the U-Nets' layers on large grids.
+    Lines,
+    /// Input channels in vectors, sums per plane, plane groups' partials added in group order.
+    PlaneGroups,
+    /// Input channels in vectors, one task per tap summing over all planes in order, no
+    /// partials: where the partials would outweigh the inputs (the correlations).
+    Taps,
+}
+
+/// The order and, for the input-channel kernels, the register block (channel vectors, output
+/// channels, output channels padded), or `None` where no kernel applies.
+fn weight_grad_plan(
+    x_dims: [usize; 5],
+    w_dims: [usize; 5],
+    padding: usize,
+) -> Option<(WeightGradOrder, Shape, (usize, usize, usize))> {
+    let s = Shape::unblocked(x_dims, w_dims, padding)?;
+    // The kernels sum the padded channels too: at most a quarter of the work wasted (the first
+    // layer's 4 input channels would double it).
+    if 4 * s.cp > 5 * s.c {
+        return None;
+    }
+    let block = weight_grad_block(s.cp, s.o)?;
+    if sums_by_tap(&s, block.2) {
+        return Some((WeightGradOrder::Taps, s, block));
+    }
+    match Shape::new(x_dims, w_dims, padding) {
+        Some((blocked, ob, _)) if blocked.o % ob == 0 => Some((WeightGradOrder::Lines, blocked, block)),
+        _ => Some((WeightGradOrder::PlaneGroups, s, block)),
+    }
+}
+
 /// d loss / d w [O, C, kd, kh, kw] of the convolution of x [B, C, D, H, W] (stride 1, `padding`)
 /// whose output gradient is `grad` [B, O, od, oh, ow], or `None` where the kernels do not apply.
+///
+/// Outside [`WeightGradOrder::Lines`], per plane (or all planes), tap and register block of
+/// input channels x output channels, the sums run over all the plane's output cells in
+/// registers: one vector of input channels loaded per cell and channel vector, one output
+/// gradient broadcast per cell and output channel. Any output channel count and line length fit
+/// (the output channels padded with zero gradients).
 pub(crate) fn weight_grad(
     x: &[f32],
     x_dims: [usize; 5],
@@ -231,20 +327,107 @@ pub(crate) fn weight_grad(
     w_dims: [usize; 5],
     padding: usize,
 ) -> Option<Vec<f32>> {
-    let (s, ob, _) = Shape::new(x_dims, w_dims, padding)?;
-    // The kernel sums the padded channels too: at most a quarter of the work wasted (the first
-    // layer's 4 input channels would double it).
-    if 4 * s.cp > 5 * s.c {
-        return None;
+    let (order, s, (cv, no, op)) = weight_grad_plan(x_dims, w_dims, padding)?;
+    if order == WeightGradOrder::Lines {
+        let ob = block_of(s.o).expect("Lines is planned only for blocked shapes").0;
+        return Some(weight_grad_by_lines(x, grad, &s, ob));
     }
     let xp = channels_last_padded(x, &s);
+    let [od, oh, ow] = s.out;
+    // The output gradient channels-last, [B, od, oh, ow, op], plane by plane, the padded output
+    // channels zero.
+    let cells = oh * ow;
+    let mut gl = vec![0f32; s.b * od * cells * op];
+    gl.par_chunks_mut(cells * op).enumerate().for_each(|(bz, dst)| {
+        let (bi, z) = (bz / od, bz % od);
+        channels_last_plane(&grad[(bi * s.o * od + z) * cells..], od * cells, s.o, op, cells, dst);
+    });
+    let planes = s.b * od;
+    let groups = planes.min(MAX_GROUPS);
+    let per_tap = op * s.cp;
+    let size = s.taps() * per_tap;
+    // The sums, [taps][op][cp]: by tap, one task per tap over all planes in order (the
+    // correlations: 125 or 729 taps times 36 to 72 rotations, where the small inputs are
+    // re-read rather than partials kept); or group g sums planes g * planes / groups .. (g +
+    // 1) * planes / groups, in order, into a partial gradient of all taps, and the partials
+    // are added in group order.
+    let by_tap = order == WeightGradOrder::Taps;
+    let run = |bi: usize, z: usize, t: usize, acc: &mut [f32]| {
+        let gp = &gl[(bi * od + z) * cells * op..(bi * od + z + 1) * cells * op];
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `available` checked AVX2 and FMA; the reads stay inside xp's plane bi, z..
+        // z + kd and gp; the writes inside acc, one tap's op x cp sums.
+        unsafe {
+            match (cv, no) {
+                (2, 6) => kernels::weight_grad_tap::<2, 6>(&xp, &s, bi, z, t, gp, op, acc),
+                (2, 4) => kernels::weight_grad_tap::<2, 4>(&xp, &s, bi, z, t, gp, op, acc),
+                (1, 12) => kernels::weight_grad_tap::<1, 12>(&xp, &s, bi, z, t, gp, op, acc),
+                (1, 8) => kernels::weight_grad_tap::<1, 8>(&xp, &s, bi, z, t, gp, op, acc),
+                _ => unreachable!("WEIGHT_GRAD_BLOCKS lists these four"),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (bi, z, t, gp, acc);
+    };
+    let sum = if by_tap {
+        let mut sum = vec![0f32; size];
+        sum.par_chunks_mut(per_tap).enumerate().for_each(|(t, acc)| {
+            let start = Instant::now();
+            for plane in 0..planes {
+                run(plane / od, plane % od, t, acc);
+            }
+            count_products((planes * cells * per_tap) as u64, start.elapsed());
+        });
+        sum
+    } else {
+        let partials: Vec<Vec<f32>> = (0..groups)
+            .into_par_iter()
+            .map(|g| {
+                let mut acc = vec![0f32; size];
+                let start = Instant::now();
+                let planes_here = (g + 1) * planes / groups - g * planes / groups;
+                for plane in g * planes / groups..(g + 1) * planes / groups {
+                    for (t, part) in acc.chunks_mut(per_tap).enumerate() {
+                        run(plane / od, plane % od, t, part);
+                    }
+                }
+                count_products((planes_here * cells * size) as u64, start.elapsed());
+                acc
+            })
+            .collect();
+        let mut sum = vec![0f32; size];
+        for part in &partials {
+            sum.iter_mut().zip(part).for_each(|(a, v)| *a += v);
+        }
+        sum
+    };
+    // (The counted multiply-adds include the padded channels'.)
+    let taps = s.taps();
+    let mut dw = vec![0f32; s.o * s.c * taps];
+    for t in 0..taps {
+        for j in 0..s.o {
+            let from = &sum[(t * op + j) * s.cp..(t * op + j) * s.cp + s.c];
+            for (ci, v) in from.iter().enumerate() {
+                dw[(j * s.c + ci) * taps + t] = *v;
+            }
+        }
+    }
+    Some(dw)
+}
+
+/// [`weight_grad`] with the output channels in vectors: per output line, tap and block of CB
+/// input channels x ob output channels, the line's cells summed in registers, then added to a
+/// partial gradient of the plane group. For the U-Nets' layers on large grids, where it measured
+/// faster than the per-plane sums (twice as fast with 7 or 128 input channels).
+fn weight_grad_by_lines(x: &[f32], grad: &[f32], s: &Shape, ob: usize) -> Vec<f32> {
+    let xp = channels_last_padded(x, s);
     let [od, oh, ow] = s.out;
     // The output gradient channels-last, [B, od, oh, ow, O], plane by plane.
     let cells = oh * ow;
     let mut gl = vec![0f32; s.b * od * cells * s.o];
     gl.par_chunks_mut(cells * s.o).enumerate().for_each(|(bz, dst)| {
         let (bi, z) = (bz / od, bz % od);
-        channels_last_plane(&grad[(bi * s.o * od + z) * cells..], od * cells, s.o, cells, dst);
+        channels_last_plane(&grad[(bi * s.o * od + z) * cells..], od * cells, s.o, s.o, cells, dst);
     });
     let planes = s.b * od;
     let groups = planes.min(MAX_GROUPS);
@@ -266,8 +449,8 @@ pub(crate) fn weight_grad(
                 // bi, z.. z + kd and gp; the writes inside acc.
                 unsafe {
                     match ob {
-                        16 => kernels::weight_grad_plane::<2, 4>(&xp, &s, bi, z, gp, &mut acc),
-                        8 => kernels::weight_grad_plane::<1, 8>(&xp, &s, bi, z, gp, &mut acc),
+                        16 => kernels::weight_grad_lines::<2, 4>(&xp, s, bi, z, gp, &mut acc),
+                        8 => kernels::weight_grad_lines::<1, 8>(&xp, s, bi, z, gp, &mut acc),
                         _ => unreachable!("block_of gives 16 or 8"),
                     }
                 }
@@ -293,7 +476,7 @@ pub(crate) fn weight_grad(
             }
         }
     }
-    Some(dw)
+    dw
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -351,7 +534,8 @@ mod kernels {
                 }
                 let mut lanes = [0f32; 8];
                 for (i, sums) in acc.iter().enumerate().take(ow - x0) {
-                    for (r, sum) in sums.iter().enumerate() {
+                    // A last block's zero-weight half (block_of) is not written.
+                    for (r, sum) in sums.iter().enumerate().take((s.o - o0).div_ceil(8)) {
                         _mm256_storeu_ps(lanes.as_mut_ptr(), *sum);
                         for (l, v) in lanes.iter().enumerate() {
                             let o = o0 + 8 * r + l;
@@ -371,7 +555,7 @@ mod kernels {
     /// AVX2 and FMA; xp is the channels-last copy for `s`, `g` this plane's output gradient
     /// channels-last [oh, ow, O], and `acc` [taps * cp * O].
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn weight_grad_plane<const NB: usize, const CB: usize>(
+    pub(super) unsafe fn weight_grad_lines<const NB: usize, const CB: usize>(
         xp: &[f32],
         s: &Shape,
         bi: usize,
@@ -423,6 +607,65 @@ mod kernels {
             }
         }
     }
+
+    /// Adds plane z of batch item `bi` at tap t to that tap's sums `acc` [op][cp]: per block of
+    /// NO output channels and block of 8 CV input channels, the sums over all the plane's
+    /// output cells kept in CV x NO registers, then added to `acc` once.
+    ///
+    /// # Safety
+    /// AVX2 and FMA; xp is the channels-last copy for `s`, `g` this plane's output gradient
+    /// channels-last [oh, ow, op] with op a multiple of NO, cp a multiple of 8 CV, t < taps,
+    /// and `acc` [op * cp].
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn weight_grad_tap<const CV: usize, const NO: usize>(
+        xp: &[f32],
+        s: &Shape,
+        bi: usize,
+        z: usize,
+        t: usize,
+        g: &[f32],
+        op: usize,
+        acc: &mut [f32],
+    ) {
+        let [_, oh, ow] = s.out;
+        let [_, kh, kw] = s.k;
+        let (a, bb, e) = (t / (kh * kw), (t / kw) % kh, t % kw);
+        let [plane, line] = s.strides();
+        let cp = s.cp;
+        let tap = xp.as_ptr().add((bi * s.dp() + z + a) * plane + bb * line + e * cp);
+        let acc = acc.as_mut_ptr();
+        let g = g.as_ptr();
+        for o0 in (0..op).step_by(NO) {
+            for c0 in (0..cp).step_by(8 * CV) {
+                let mut sums = [[_mm256_setzero_ps(); CV]; NO];
+                for y in 0..oh {
+                    let row = tap.add(y * line + c0);
+                    let gy = g.add(y * ow * op + o0);
+                    for xx in 0..ow {
+                        let cell = row.add(xx * cp);
+                        let mut xv = [_mm256_setzero_ps(); CV];
+                        for (r, v) in xv.iter_mut().enumerate() {
+                            *v = _mm256_loadu_ps(cell.add(8 * r));
+                        }
+                        let gc = gy.add(xx * op);
+                        for (j, sum) in sums.iter_mut().enumerate() {
+                            let gv = _mm256_broadcast_ss(&*gc.add(j));
+                            for (acc_r, xr) in sum.iter_mut().zip(&xv) {
+                                *acc_r = _mm256_fmadd_ps(gv, *xr, *acc_r);
+                            }
+                        }
+                    }
+                }
+                for (j, sum) in sums.iter().enumerate() {
+                    for (r, v) in sum.iter().enumerate() {
+                        let p = acc.add((o0 + j) * cp + c0 + 8 * r);
+                        _mm256_storeu_ps(p, _mm256_add_ps(_mm256_loadu_ps(p), *v));
+                    }
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -430,12 +673,14 @@ pub(crate) mod tests {
     use super::*;
 
     /// Shapes fast_conv's gradient test gives burn's conv3d and these kernels alike (input,
-    /// output channels, kernel side, padding): blocks of 12 cells x 8 channels and of 6 x 16 (and
+    /// output channels, kernel side, padding): blocks of 12 cells x 8 channels and of 6 x 16, a
+    /// last 16-channel block half zero weights (40 channels) (and
     /// the weight gradient's blocks of 8 x 8 and 4 x 16), a line ending mid-block, input channels
     /// padded to the channel block, a batch of 2, 3^3 and 5^3 "same", unpadded and pointwise
     /// kernels, three output channel blocks. They must take
     /// the kernels where the CPU has them, or that test would not be testing them.
-    pub(crate) const DIRECT_SHAPES: [([usize; 5], usize, usize, usize); 7] = [
+    pub(crate) const DIRECT_SHAPES: [([usize; 5], usize, usize, usize); 8] = [
+        ([1, 8, 4, 5, 12], 40, 3, 1),
         ([2, 8, 5, 4, 12], 8, 3, 1),
         ([1, 16, 6, 5, 6], 16, 3, 1),
         ([1, 5, 4, 7, 11], 16, 3, 1),
@@ -446,7 +691,21 @@ pub(crate) mod tests {
     ];
     /// Which of them take the direct weight gradient: not where padding the input channels to 8
     /// would waste over a quarter of its work (5 channels).
-    const DIRECT_WEIGHT_GRADIENTS: [bool; 7] = [true, true, false, true, true, true, true];
+    const DIRECT_WEIGHT_GRADIENTS: [bool; 8] = [true, true, true, false, true, true, true, true];
+    /// Shapes only the weight gradient's kernel takes (the forward kernels refuse them), one per
+    /// register block: the finer levels' 36 rotations over lines of 6 cells, unpadded (2 x 6);
+    /// 20 output channels (2 x 4); 10 output channels padded to 12 with zero gradients (1 x 12);
+    /// lines of 3 cells in a batch of 2 (1 x 8). The first four sum tap by tap; a larger grid of
+    /// few channels by plane groups; and one more, whose output channels the forward blocks fit,
+    /// by lines (a U-Net layer's case).
+    pub(crate) const WEIGHT_GRAD_SHAPES: [([usize; 5], usize, usize, usize); 6] = [
+        ([1, 16, 8, 8, 8], 36, 3, 0),
+        ([1, 16, 5, 4, 6], 20, 3, 1),
+        ([1, 8, 5, 5, 7], 10, 3, 1),
+        ([2, 8, 4, 5, 3], 8, 3, 1),
+        ([2, 8, 6, 12, 12], 10, 3, 1),
+        ([1, 8, 4, 16, 24], 8, 3, 1),
+    ];
 
     #[test]
     fn the_tested_shapes_take_the_kernels_and_unsuited_ones_do_not() {
@@ -463,6 +722,20 @@ pub(crate) mod tests {
             let taken = weight_grad(&zeros(x.iter().product()), x, &g, w, p).is_some();
             assert_eq!(taken, weight_grad_taken, "{x:?} o {o} k {k} p {p}: the direct weight gradient");
         }
+        use WeightGradOrder::*;
+        let plans =
+            [(Taps, (2, 6)), (Taps, (2, 4)), (Taps, (1, 12)), (Taps, (1, 8)), (PlaneGroups, (1, 12)), (Lines, (1, 8))];
+        for ((x, o, k, p), plan) in WEIGHT_GRAD_SHAPES.into_iter().zip(plans) {
+            let w = [o, x[1], k, k, k];
+            let (order, s, (cv, no, _)) = weight_grad_plan(x, w, p).unwrap();
+            assert_eq!((order, (cv, no)), plan, "{x:?} o {o}: the order and register block");
+            let g = vec![0f32; x[0] * o * s.out.iter().product::<usize>()];
+            assert!(weight_grad(&vec![0f32; x.iter().product()], x, &g, w, p).is_some(), "{x:?} o {o} k {k} p {p}");
+        }
+        // One output channel (the mask head) would be padded to 8: the im2col path.
+        let x = [1, 8, 4, 4, 4];
+        let g = vec![0f32; 64];
+        assert!(weight_grad(&vec![0f32; 512], x, &g, [1, 8, 3, 3, 3], 1).is_none(), "one output channel");
         let refused = [
             // Output channels not a multiple of 8 (the finer levels' 36 rotations).
             ([1, 16, 6, 6, 12], 36, 3, 1),

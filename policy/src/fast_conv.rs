@@ -317,6 +317,34 @@ pub fn layer_timings(repeats: usize) -> Option<(Timings, Timings, f64)> {
     Some((direct, im2col, (n * 16 * 27) as f64))
 }
 
+/// The weight gradients of cpu-small's two correlations for one sample, through the direct
+/// kernels and through im2col: level 0 (72 rotations of 5^3 kernels over a 12^3 grid, "same")
+/// and level 1 (36 rotations of 9^3 kernels over a 14^3 window, 6^3 scores). Each: a label,
+/// both timings and the multiply-adds. `None` where the CPU lacks the kernels.
+pub fn correlation_grad_timings(repeats: usize) -> Option<Vec<(&'static str, Timings, Timings, f64)>> {
+    let shapes = [
+        ("level 0, 72 x 16 x 5^3 over 12^3", [1, 16, 12, 12, 12], [72, 16, 5, 5, 5], 2),
+        ("level 1, 36 x 16 x 9^3 over 14^3", [1, 16, 14, 14, 14], [36, 16, 9, 9, 9], 0),
+    ];
+    let mut rows = Vec::new();
+    for (label, x_dims, w_dims, padding) in shapes {
+        let [b, c, d, h, wd] = x_dims;
+        let [o, _, k, _, _] = w_dims;
+        let out = d + 2 * padding + 1 - k;
+        let x: Vec<f32> = (0..b * c * d * h * wd).map(|i| (i % 7) as f32 * 0.1 - 0.3).collect();
+        let g: Vec<f32> = (0..b * o * out * out * out).map(|i| (i % 5) as f32 * 0.1 - 0.2).collect();
+        direct_conv::weight_grad(&x, x_dims, &g, w_dims, padding)?;
+        let direct = repeat_times(repeats, |_| {
+            std::hint::black_box(direct_conv::weight_grad(&x, x_dims, &g, w_dims, padding));
+        });
+        let im2col = repeat_times(repeats, |_| {
+            std::hint::black_box(weight_grad_im2col(&x, x_dims, &g, [o, out, out, out], w_dims, padding));
+        });
+        rows.push((label, direct, im2col, (b * o * out * out * out * c * k * k * k) as f64));
+    }
+    Some(rows)
+}
+
 /// How [`forward`] and [`weight_grad`] cut each batch item's output into tiles of whole
 /// output lines (line l is output depth l / oh, row l % oh), about `TILE_CELLS` cells each.
 struct LineTiles {
@@ -587,9 +615,24 @@ fn weight_grad(x: &FlexTensor, grad: &FlexTensor, w_dims: &[usize; 5], padding: 
     }
     let xs = contiguous(x);
     let gs = contiguous(grad);
-    if let Some(dw) = direct_conv::weight_grad(&xs, [b, c, d, h, wd], &gs, *w_dims, padding) {
-        return FlexTensor::from_data(TensorData::new(dw, *w_dims));
-    }
+    let dw = direct_conv::weight_grad(&xs, [b, c, d, h, wd], &gs, *w_dims, padding)
+        .unwrap_or_else(|| weight_grad_im2col(&xs, [b, c, d, h, wd], &gs, [o, od, oh, ow], *w_dims, padding));
+    FlexTensor::from_data(TensorData::new(dw, *w_dims))
+}
+
+/// [`weight_grad`]'s values through im2col blocks and matrix products, for any shape whose
+/// output and input have cells: x [b, c, d, h, wd], the output gradient [b, o, od, oh, ow].
+fn weight_grad_im2col(
+    xs: &[f32],
+    [b, c, d, h, wd]: [usize; 5],
+    gs: &[f32],
+    [o, od, oh, ow]: [usize; 4],
+    w_dims: [usize; 5],
+    padding: usize,
+) -> Vec<f32> {
+    let [_, _, kd, kh, kw] = w_dims;
+    let rows = c * kd * kh * kw;
+    let cells = od * oh * ow;
     let tiles = LineTiles::new(rows, [od, oh, ow]);
     // dw^T [rows, O], column j holding output channel j's gradient. The tiles are summed in
     // fixed groups, each in tile order, and the groups' sums in group order: the additions
@@ -633,7 +676,7 @@ fn weight_grad(x: &FlexTensor, grad: &FlexTensor, w_dims: &[usize; 5], padding: 
     }
     // Stored [rows, O] with the row index fastest: element (r, j) at j * rows + r, which is
     // w's own layout [O, C, kd, kh, kw].
-    FlexTensor::from_data(TensorData::new(dw_t, *w_dims))
+    dw_t
 }
 
 thread_local! {
@@ -720,9 +763,11 @@ mod tests {
             ([2, 3, 4, 30, 17], 4, 3, 1),
             ([1, 2, 3, 5, 33], 3, 5, 2),
         ];
-        // ... and the shapes that take the direct kernels (on a CPU with AVX2 and FMA).
+        // ... and the shapes that take the direct kernels (on a CPU with AVX2 and FMA), the
+        // weight gradient's alone among them.
         let direct = crate::direct_conv::tests::DIRECT_SHAPES;
-        for (i, (dims, o, k, padding)) in cases.into_iter().chain(direct).enumerate() {
+        let weight_grad_only = crate::direct_conv::tests::WEIGHT_GRAD_SHAPES;
+        for (i, (dims, o, k, padding)) in cases.into_iter().chain(direct).chain(weight_grad_only).enumerate() {
             let fast = grads(true, dims, o, k, padding, 10 + i as u64);
             let burn = grads(false, dims, o, k, padding, 10 + i as u64);
             for (what, (a, b)) in ["output", "loss", "x", "weight", "bias"].iter().zip(fast.iter().zip(&burn)) {
