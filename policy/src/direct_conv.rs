@@ -83,25 +83,15 @@ impl Shape {
     /// The sizes, or `None` where the kernels do not apply (see the module doc). `cells` is the
     /// forward kernel's cells per block, whose multiple the padded lines reach.
     fn new(x: [usize; 5], wt: [usize; 5], p: usize) -> Option<(Self, usize, usize)> {
-        let [b, c, d, h, w] = x;
-        let [o, _, kd, kh, kw] = wt;
-        let (ob, cells) = block_of(o)?;
-        if b * c * d * h * w * o == 0 || !available() {
-            return None;
-        }
-        let out = [d + 2 * p, h + 2 * p, w + 2 * p];
-        if out[0] < kd || out[1] < kh || out[2] < kw {
-            return None;
-        }
-        let out = [out[0] + 1 - kd, out[1] + 1 - kh, out[2] + 1 - kw];
-        let blocks = out[2].div_ceil(cells) * cells;
+        let (ob, cells) = block_of(wt[0])?;
+        let mut s = Self::unblocked(x, wt, p)?;
+        let blocks = s.out[2].div_ceil(cells) * cells;
         // Whole blocks along a line: at most a quarter of the work wasted past its end.
-        if 4 * blocks > 5 * out[2] {
+        if 4 * blocks > 5 * s.out[2] {
             return None;
         }
-        let wp = blocks + kw - 1;
-        let cp = c.div_ceil(CHANNEL_ALIGN) * CHANNEL_ALIGN;
-        Some((Self { b, c, d, h, w, o, k: [kd, kh, kw], p, out, cp, wp }, ob, cells))
+        s.wp = blocks + s.k[2] - 1;
+        Some((s, ob, cells))
     }
 
     /// The sizes for the weight gradient, whose kernel computes no blocks along a line: lines
