@@ -265,6 +265,51 @@ fn sums_by_tap(s: &Shape, op: usize) -> bool {
     partials > inputs
 }
 
+/// The output gradient [B, O, od, oh, ow] channels-last, [B, od, oh, ow, padded], plane by
+/// plane, the channels past O zero.
+fn channels_last_grad(grad: &[f32], s: &Shape, padded: usize) -> Vec<f32> {
+    let [od, oh, ow] = s.out;
+    let cells = oh * ow;
+    let mut gl = vec![0f32; s.b * od * cells * padded];
+    gl.par_chunks_mut(cells * padded).enumerate().for_each(|(bz, dst)| {
+        let (bi, z) = (bz / od, bz % od);
+        channels_last_plane(&grad[(bi * s.o * od + z) * cells..], od * cells, s.o, padded, cells, dst);
+    });
+    gl
+}
+
+/// The sums of `size` floats over the shape's planes in fixed groups: group g adds planes
+/// g * planes / groups .. (g + 1) * planes / groups, in order, into a partial of its own
+/// (`add_plane(plane, partial)`, `macs_per_plane` multiply-adds each), and the partials are
+/// added in group order, whatever the thread count.
+fn sum_plane_groups(
+    s: &Shape,
+    size: usize,
+    macs_per_plane: usize,
+    add_plane: impl Fn(usize, &mut [f32]) + Sync,
+) -> Vec<f32> {
+    let planes = s.b * s.out[0];
+    let groups = planes.min(MAX_GROUPS);
+    let partials: Vec<Vec<f32>> = (0..groups)
+        .into_par_iter()
+        .map(|g| {
+            let mut acc = vec![0f32; size];
+            let start = Instant::now();
+            let (first, end) = (g * planes / groups, (g + 1) * planes / groups);
+            for plane in first..end {
+                add_plane(plane, &mut acc);
+            }
+            count_products(((end - first) * macs_per_plane) as u64, start.elapsed());
+            acc
+        })
+        .collect();
+    let mut sum = vec![0f32; size];
+    for part in &partials {
+        sum.iter_mut().zip(part).for_each(|(a, v)| *a += v);
+    }
+    sum
+}
+
 /// How [`weight_grad`] sums, chosen by the shapes alone (so the result never depends on the
 /// machine).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -324,16 +369,9 @@ pub(crate) fn weight_grad(
     }
     let xp = channels_last_padded(x, &s);
     let [od, oh, ow] = s.out;
-    // The output gradient channels-last, [B, od, oh, ow, op], plane by plane, the padded output
-    // channels zero.
     let cells = oh * ow;
-    let mut gl = vec![0f32; s.b * od * cells * op];
-    gl.par_chunks_mut(cells * op).enumerate().for_each(|(bz, dst)| {
-        let (bi, z) = (bz / od, bz % od);
-        channels_last_plane(&grad[(bi * s.o * od + z) * cells..], od * cells, s.o, op, cells, dst);
-    });
+    let gl = channels_last_grad(grad, &s, op);
     let planes = s.b * od;
-    let groups = planes.min(MAX_GROUPS);
     let per_tap = op * s.cp;
     let size = s.taps() * per_tap;
     // The sums, [taps][op][cp]: by tap, one task per tap over all planes in order (the
@@ -370,26 +408,11 @@ pub(crate) fn weight_grad(
         });
         sum
     } else {
-        let partials: Vec<Vec<f32>> = (0..groups)
-            .into_par_iter()
-            .map(|g| {
-                let mut acc = vec![0f32; size];
-                let start = Instant::now();
-                let planes_here = (g + 1) * planes / groups - g * planes / groups;
-                for plane in g * planes / groups..(g + 1) * planes / groups {
-                    for (t, part) in acc.chunks_mut(per_tap).enumerate() {
-                        run(plane / od, plane % od, t, part);
-                    }
-                }
-                count_products((planes_here * cells * size) as u64, start.elapsed());
-                acc
-            })
-            .collect();
-        let mut sum = vec![0f32; size];
-        for part in &partials {
-            sum.iter_mut().zip(part).for_each(|(a, v)| *a += v);
-        }
-        sum
+        sum_plane_groups(&s, size, cells * size, |plane, acc| {
+            for (t, part) in acc.chunks_mut(per_tap).enumerate() {
+                run(plane / od, plane % od, t, part);
+            }
+        })
     };
     // (The counted multiply-adds include the padded channels'.)
     let taps = s.taps();
@@ -412,50 +435,28 @@ pub(crate) fn weight_grad(
 fn weight_grad_by_lines(x: &[f32], grad: &[f32], s: &Shape, ob: usize) -> Vec<f32> {
     let xp = channels_last_padded(x, s);
     let [od, oh, ow] = s.out;
-    // The output gradient channels-last, [B, od, oh, ow, O], plane by plane.
     let cells = oh * ow;
-    let mut gl = vec![0f32; s.b * od * cells * s.o];
-    gl.par_chunks_mut(cells * s.o).enumerate().for_each(|(bz, dst)| {
-        let (bi, z) = (bz / od, bz % od);
-        channels_last_plane(&grad[(bi * s.o * od + z) * cells..], od * cells, s.o, s.o, cells, dst);
-    });
-    let planes = s.b * od;
-    let groups = planes.min(MAX_GROUPS);
+    let gl = channels_last_grad(grad, s, s.o);
     let cb = if ob == 16 { 4 } else { 8 };
     let size = s.taps() * s.cp * s.o;
-    // Group g sums planes g * planes / groups .. (g + 1) * planes / groups, in order, into a
-    // partial gradient [taps][cp / cb][o / ob][cb][ob].
-    let partials: Vec<Vec<f32>> = (0..groups)
-        .into_par_iter()
-        .map(|g| {
-            let mut acc = vec![0f32; size];
-            let start = Instant::now();
-            let planes_here = (g + 1) * planes / groups - g * planes / groups;
-            for plane in g * planes / groups..(g + 1) * planes / groups {
-                let (bi, z) = (plane / od, plane % od);
-                let gp = &gl[plane * cells * s.o..(plane + 1) * cells * s.o];
-                #[cfg(target_arch = "x86_64")]
-                // SAFETY: `available` checked AVX2 and FMA; the reads stay inside xp's plane
-                // bi, z.. z + kd and gp; the writes inside acc.
-                unsafe {
-                    match ob {
-                        16 => kernels::weight_grad_lines::<2, 4>(&xp, s, bi, z, gp, &mut acc),
-                        8 => kernels::weight_grad_lines::<1, 8>(&xp, s, bi, z, gp, &mut acc),
-                        _ => unreachable!("block_of gives 16 or 8"),
-                    }
-                }
-                #[cfg(not(target_arch = "x86_64"))]
-                let _ = (bi, z, gp, cb);
+    // Each plane group's partial gradient is [taps][cp / cb][o / ob][cb][ob]; the padded
+    // channels' multiply-adds are counted.
+    let sum = sum_plane_groups(s, size, cells * size, |plane, acc| {
+        let (bi, z) = (plane / od, plane % od);
+        let gp = &gl[plane * cells * s.o..(plane + 1) * cells * s.o];
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `available` checked AVX2 and FMA; the reads stay inside xp's plane bi, z..
+        // z + kd and gp; the writes inside acc.
+        unsafe {
+            match ob {
+                16 => kernels::weight_grad_lines::<2, 4>(&xp, s, bi, z, gp, acc),
+                8 => kernels::weight_grad_lines::<1, 8>(&xp, s, bi, z, gp, acc),
+                _ => unreachable!("block_of gives 16 or 8"),
             }
-            // The padded channels' multiply-adds included.
-            count_products((planes_here * cells * s.taps() * s.cp * s.o) as u64, start.elapsed());
-            acc
-        })
-        .collect();
-    let mut sum = vec![0f32; size];
-    for part in &partials {
-        sum.iter_mut().zip(part).for_each(|(a, v)| *a += v);
-    }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (bi, z, gp, acc);
+    });
     let taps = s.taps();
     let mut dw = vec![0f32; s.o * s.c * taps];
     for t in 0..taps {
