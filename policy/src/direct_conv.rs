@@ -11,8 +11,8 @@
 //! `WeightGradOrder`): for the U-Nets' layers on large grids, output channels in vectors and
 //! sums per output line; for the correlations (125 or 729 taps, 36 or 72 rotations), input
 //! channels in vectors and sums over whole planes, one task per tap, with no partial gradients.
-//! The correlations' weight gradients went from 7 to 12 ms a sample through im2col or the
-//! first kernel to 1.4 to 2.8 ms (`kt bench policy`, results/speed_policy_products).
+//! On cpu-small's correlations `kt bench policy` measured the second kernel 1.4 (level 0) and
+//! 4.6 (level 1) times faster than im2col (results/speed_policy_products).
 //!
 //! `fast_conv` takes them for the forward pass of a layer, for its input gradient where that is
 //! the forward convolution of the output gradient with the flipped kernel (so the layer's input
@@ -379,7 +379,6 @@ pub(crate) fn weight_grad(
     // re-read rather than partials kept); or group g sums planes g * planes / groups .. (g +
     // 1) * planes / groups, in order, into a partial gradient of all taps, and the partials
     // are added in group order.
-    let by_tap = order == WeightGradOrder::Taps;
     let run = |bi: usize, z: usize, t: usize, acc: &mut [f32]| {
         let gp = &gl[(bi * od + z) * cells * op..(bi * od + z + 1) * cells * op];
         #[cfg(target_arch = "x86_64")]
@@ -397,7 +396,8 @@ pub(crate) fn weight_grad(
         #[cfg(not(target_arch = "x86_64"))]
         let _ = (bi, z, t, gp, acc);
     };
-    let sum = if by_tap {
+    // The counted multiply-adds include the padded channels'.
+    let sum = if order == WeightGradOrder::Taps {
         let mut sum = vec![0f32; size];
         sum.par_chunks_mut(per_tap).enumerate().for_each(|(t, acc)| {
             let start = Instant::now();
@@ -414,7 +414,6 @@ pub(crate) fn weight_grad(
             }
         })
     };
-    // (The counted multiply-adds include the padded channels'.)
     let taps = s.taps();
     let mut dw = vec![0f32; s.o * s.c * taps];
     for t in 0..taps {

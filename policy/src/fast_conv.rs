@@ -333,10 +333,13 @@ pub fn correlation_grad_timings(repeats: usize) -> Option<Vec<(&'static str, Tim
         let out = d + 2 * padding + 1 - k;
         let x: Vec<f32> = (0..b * c * d * h * wd).map(|i| (i % 7) as f32 * 0.1 - 0.3).collect();
         let g: Vec<f32> = (0..b * o * out * out * out).map(|i| (i % 5) as f32 * 0.1 - 0.2).collect();
+        // The untimed first call also says whether the CPU has the kernels.
         direct_conv::weight_grad(&x, x_dims, &g, w_dims, padding)?;
         let direct = repeat_times(repeats, |_| {
             std::hint::black_box(direct_conv::weight_grad(&x, x_dims, &g, w_dims, padding));
         });
+        // Untimed first, as the direct kernels were.
+        weight_grad_im2col(&x, x_dims, &g, [o, out, out, out], w_dims, padding);
         let im2col = repeat_times(repeats, |_| {
             std::hint::black_box(weight_grad_im2col(&x, x_dims, &g, [o, out, out, out], w_dims, padding));
         });
