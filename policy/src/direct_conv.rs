@@ -5,8 +5,9 @@
 //! other half was copying: im2col blocks (27 times the input for a 3^3 kernel) and gemm's own
 //! packing of them (results/speed_policy_products; a three times smaller im2col block only moved
 //! the copying into gemm's packing). Here the input is copied once, to channels-last with its
-//! padding (about the input's size), and each output block of 6 cells x 16 channels (or 12 x 8)
-//! keeps its sums in 12 AVX registers while the loop runs over taps and input channels,
+//! padding (about the input's size), and each output block of 6 cells x 16 channels (5 or 4
+//! cells on lines that 6 would pad by more; or 12 x 8) keeps its sums in 12 (10, 8) AVX
+//! registers while the loop runs over taps and input channels,
 //! broadcasting one input value per cell. The weight gradient has two kernels (see
 //! `WeightGradOrder`): for the U-Nets' layers on large grids, output channels in vectors and
 //! sums per output line; for the correlations (125 or 729 taps, 36 or 72 rotations), input
@@ -35,18 +36,34 @@ const CHANNEL_ALIGN: usize = 8;
 /// Most partial weight gradients summed at the end: bounds their memory at the paper's widths.
 const MAX_GROUPS: usize = 16;
 
-/// Output channels per block (8 or 16) and the cells per block that keep 12 accumulators. The
-/// 16-channel block loads 8 values for 12 multiply-adds where the 8-channel one loads 13, and
-/// ran twice as fast: it is taken also where o is an odd multiple of 8 from 40 up (level 0's 72
-/// rotations), its last block half zero weights (at most a fifth of the work).
-fn block_of(o: usize) -> Option<(usize, usize)> {
+/// Output channels per block (8 or 16). The 16-channel block loads 8 values for 12
+/// multiply-adds where the 8-channel one loads 13, and ran twice as fast: it is taken also where
+/// o is an odd multiple of 8 from 40 up (level 0's 72 rotations), its last block half zero
+/// weights (at most a fifth of the work), which are not written. Level 1's 36 rotations stay on
+/// im2col: padded to 48 here, its 9^3 kernels' weights (0.7 MB a block, read once per output
+/// line) measured no faster.
+fn block_of(o: usize) -> Option<usize> {
     if o % 16 == 0 || (o % 8 == 0 && o >= 40) {
-        Some((16, 6))
+        Some(16)
     } else if o % 8 == 0 {
-        Some((8, 12))
+        Some(8)
     } else {
         None
     }
+}
+
+/// Cells per block of 16 output channels, by preference: 6 keeps 12 accumulators; 5 and 4 (10
+/// and 8, still enough to hide the FMA latency) fit lines of 13 or 9 cells (the down- and
+/// up-sampling layers' 13^3 grids, the query network's 9^3) that 6 would pad by a third or more.
+const CELLS_16: [usize; 3] = [6, 5, 4];
+
+/// The cells per block for `ob` output channels along lines of `ow` cells: for 16, the entry of
+/// [`CELLS_16`] that pads the line least (the first among equals); for 8, 12.
+fn cells_of(ob: usize, ow: usize) -> usize {
+    if ob == 8 {
+        return 12;
+    }
+    CELLS_16.into_iter().min_by_key(|n| ow.div_ceil(*n) * n).expect("CELLS_16 is not empty")
 }
 
 /// Whether this CPU runs the kernels.
@@ -83,8 +100,9 @@ impl Shape {
     /// The sizes, or `None` where the kernels do not apply (see the module doc). `cells` is the
     /// forward kernel's cells per block, whose multiple the padded lines reach.
     fn new(x: [usize; 5], wt: [usize; 5], p: usize) -> Option<(Self, usize, usize)> {
-        let (ob, cells) = block_of(wt[0])?;
+        let ob = block_of(wt[0])?;
         let mut s = Self::unblocked(x, wt, p)?;
+        let cells = cells_of(ob, s.out[2]);
         let blocks = s.out[2].div_ceil(cells) * cells;
         // Whole blocks along a line: at most a quarter of the work wasted past its end.
         if 4 * blocks > 5 * s.out[2] {
@@ -191,6 +209,11 @@ fn channels_last_plane(src: &[f32], stride: usize, channels: usize, padded: usiz
     }
 }
 
+/// Whether [`forward`] computes this convolution (rather than returning `None`).
+pub(crate) fn forward_applies(x_dims: [usize; 5], w_dims: [usize; 5], padding: usize) -> bool {
+    Shape::new(x_dims, w_dims, padding).is_some()
+}
+
 /// The convolution of x [B, C, D, H, W] with w [O, C, kd, kh, kw] (stride 1, `padding` zeros on
 /// every side) as [B, O, od, oh, ow] values, or `None` where the kernels do not apply.
 pub(crate) fn forward(
@@ -222,8 +245,10 @@ pub(crate) fn forward(
         unsafe {
             match (ob, cells) {
                 (16, 6) => kernels::forward_plane::<2, 6>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (16, 5) => kernels::forward_plane::<2, 5>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (16, 4) => kernels::forward_plane::<2, 4>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
                 (8, 12) => kernels::forward_plane::<1, 12>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
-                _ => unreachable!("block_of gives 16 x 6 or 8 x 12"),
+                _ => unreachable!("block_of and cells_of give 16 x 6, 5 or 4, or 8 x 12"),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -364,7 +389,7 @@ pub(crate) fn weight_grad(
 ) -> Option<Vec<f32>> {
     let (order, s, (cv, no, op)) = weight_grad_plan(x_dims, w_dims, padding)?;
     if order == WeightGradOrder::Lines {
-        let ob = block_of(s.o).expect("Lines is planned only for blocked shapes").0;
+        let ob = block_of(s.o).expect("Lines is planned only for blocked shapes");
         return Some(weight_grad_by_lines(x, grad, &s, ob));
     }
     let xp = channels_last_padded(x, &s);
@@ -475,7 +500,7 @@ mod kernels {
     use std::arch::x86_64::*;
 
     /// Plane z of batch item `bi`, output channels o0.. o0 + 8 NB: every line's blocks of NC
-    /// cells, each summed over taps and input channels in 12 (NB x NC) registers, then written
+    /// cells, each summed over taps and input channels in NB x NC registers (8 to 12), then written
     /// to out [B, O, od, oh, ow] for the cells inside the line.
     ///
     /// # Safety
@@ -522,15 +547,21 @@ mod kernels {
                         }
                     }
                 }
-                let mut lanes = [0f32; 8];
-                for (i, sums) in acc.iter().enumerate().take(ow - x0) {
+                // The sums leave the registers whole first: writing them out lane by lane up to
+                // the block's real channel count made the U-Net layer's forward 1.4 to 1.6
+                // times slower in a test build.
+                let mut tile = [[0f32; 8]; 12];
+                for (i, sums) in acc.iter().enumerate() {
+                    for (r, sum) in sums.iter().enumerate() {
+                        _mm256_storeu_ps(tile[i * NB + r].as_mut_ptr(), *sum);
+                    }
+                }
+                let channels = (s.o - o0).min(8 * NB);
+                for i in 0..NC.min(ow - x0) {
                     // A last block's zero-weight half (block_of) is not written.
-                    for (r, sum) in sums.iter().enumerate().take((s.o - o0).div_ceil(8)) {
-                        _mm256_storeu_ps(lanes.as_mut_ptr(), *sum);
-                        for (l, v) in lanes.iter().enumerate() {
-                            let o = o0 + 8 * r + l;
-                            *out.add((((bi * s.o + o) * od + z) * oh + y) * ow + x0 + i) = *v;
-                        }
+                    for j in 0..channels {
+                        let o = o0 + j;
+                        *out.add((((bi * s.o + o) * od + z) * oh + y) * ow + x0 + i) = tile[i * NB + j / 8][j % 8];
                     }
                 }
             }
@@ -663,13 +694,16 @@ pub(crate) mod tests {
     use super::*;
 
     /// Shapes fast_conv's gradient test gives burn's conv3d and these kernels alike (input,
-    /// output channels, kernel side, padding): blocks of 12 cells x 8 channels and of 6 x 16, a
-    /// last 16-channel block half zero weights (40 channels) (and
-    /// the weight gradient's blocks of 8 x 8 and 4 x 16), a line ending mid-block, input channels
-    /// padded to the channel block, a batch of 2, 3^3 and 5^3 "same", unpadded and pointwise
-    /// kernels, three output channel blocks. They must take
-    /// the kernels where the CPU has them, or that test would not be testing them.
-    pub(crate) const DIRECT_SHAPES: [([usize; 5], usize, usize, usize); 8] = [
+    /// output channels, kernel side, padding): blocks of 12 cells x 8 channels and of 6, 5 and 4
+    /// cells x 16 (lines of 13 and 9 cells in blocks of 5, the last one short; of 8 in blocks
+    /// of 4), a last 16-channel block half zero weights (40 channels) (and the weight
+    /// gradient's blocks of 8 x 8 and 4 x 16), a line ending mid-block, input channels padded to
+    /// the channel block, a batch of 2, 3^3 and 5^3 "same", unpadded and pointwise kernels,
+    /// three output channel blocks, and twice as many output as input channels with a 5^3
+    /// kernel (level 0's correlation), whose input gradient is the flipped kernel's direct
+    /// forward. They must take the kernels where the CPU has them, or that test would not be
+    /// testing them.
+    pub(crate) const DIRECT_SHAPES: [([usize; 5], usize, usize, usize); 12] = [
         ([1, 8, 4, 5, 12], 40, 3, 1),
         ([2, 8, 5, 4, 12], 8, 3, 1),
         ([1, 16, 6, 5, 6], 16, 3, 1),
@@ -678,10 +712,18 @@ pub(crate) mod tests {
         ([2, 7, 5, 6, 14], 8, 3, 0),
         ([1, 16, 3, 3, 12], 16, 1, 0),
         ([1, 8, 4, 4, 12], 24, 3, 1),
+        ([1, 16, 4, 3, 13], 16, 3, 1),
+        ([2, 8, 3, 4, 9], 32, 3, 1),
+        ([1, 8, 3, 5, 8], 16, 3, 1),
+        ([1, 16, 4, 4, 12], 32, 5, 2),
     ];
+    /// Their forward blocks: output channels and cells.
+    const DIRECT_BLOCKS: [(usize, usize); 12] =
+        [(16, 6), (8, 12), (16, 6), (16, 6), (8, 12), (8, 12), (16, 6), (8, 12), (16, 5), (16, 5), (16, 4), (16, 6)];
     /// Which of them take the direct weight gradient: not where padding the input channels to 8
     /// would waste over a quarter of its work (5 channels).
-    const DIRECT_WEIGHT_GRADIENTS: [bool; 8] = [true, true, true, false, true, true, true, true];
+    const DIRECT_WEIGHT_GRADIENTS: [bool; 12] =
+        [true, true, true, false, true, true, true, true, true, true, true, true];
     /// Shapes only the weight gradient's kernel takes (the forward kernels refuse them), one per
     /// register block: the finer levels' 36 rotations over lines of 6 cells, unpadded (2 x 6);
     /// 20 output channels (2 x 4); 10 output channels padded to 12 with zero gradients (1 x 12);
@@ -703,10 +745,13 @@ pub(crate) mod tests {
             eprintln!("this CPU lacks AVX2 or FMA: the kernels are never taken here");
             return;
         }
-        for ((x, o, k, p), weight_grad_taken) in DIRECT_SHAPES.into_iter().zip(DIRECT_WEIGHT_GRADIENTS) {
+        for (((x, o, k, p), weight_grad_taken), block) in
+            DIRECT_SHAPES.into_iter().zip(DIRECT_WEIGHT_GRADIENTS).zip(DIRECT_BLOCKS)
+        {
             let w = [o, x[1], k, k, k];
             assert!(Shape::new(x, w, p).is_some(), "{x:?} o {o} k {k} p {p}");
-            let (s, _, _) = Shape::new(x, w, p).unwrap();
+            let (s, ob, cells) = Shape::new(x, w, p).unwrap();
+            assert_eq!((ob, cells), block, "{x:?} o {o} k {k} p {p}: the forward block");
             let zeros = |n: usize| vec![0f32; n];
             let g = zeros(x[0] * o * s.out.iter().product::<usize>());
             let taken = weight_grad(&zeros(x.iter().product()), x, &g, w, p).is_some();
@@ -739,5 +784,8 @@ pub(crate) mod tests {
         for (x, o, k, p) in refused {
             assert!(Shape::new(x, [o, x[1], k, k, k], p).is_none(), "{x:?} o {o} k {k} p {p}");
         }
+        // The last shape's input gradient: its output gradient [1, 32, 4, 4, 12] convolved with
+        // the flipped kernel [16, 32, 5, 5, 5], padded by 2, in the direct kernels.
+        assert!(forward_applies([1, 32, 4, 4, 12], [16, 32, 5, 5, 5], 2), "the flipped kernel's forward");
     }
 }

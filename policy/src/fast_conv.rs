@@ -123,8 +123,12 @@ fn input_grad(grad: FlexTensor, w: &FlexTensor, padding: usize, x_dims: [usize; 
     let k = kd * kh * kw;
     // Level 0's correlation (72 rotations from 16 features) has far more output channels than
     // input channels: the flipped kernel's im2col block would hold O x taps rows per cell where
-    // scattering computes C x taps, and its product would have only C rows.
-    if d * h * wd > 2 * od * oh * ow || (o >= 2 * c && k >= 64) {
+    // scattering computes C x taps, and its product would have only C rows. The direct kernels
+    // read no im2col block: where they take the flipped convolution, it is the faster (5.6 ms
+    // scattered against about 4 for level 0 in the cpu-small step).
+    let cubic = kd == kh && kh == kw && padding < kd;
+    let direct = cubic && direct_conv::forward_applies([b, o, od, oh, ow], [c, o, kd, kh, kw], kd - 1 - padding);
+    if d * h * wd > 2 * od * oh * ow || (o >= 2 * c && k >= 64 && !direct) {
         return input_grad_scattered(&grad, w, padding, x_dims);
     }
     let src = contiguous(w);
