@@ -183,6 +183,27 @@ enum Command {
         #[arg(long)]
         shards: Option<u64>,
     },
+    /// Offline evaluation: the policy's own proposal on each keyframe observation of recorded
+    /// demos (free coarse-to-fine inference, as in an episode), against the keyframe the demo
+    /// took, with a table per keyframe index.
+    Offline {
+        #[arg(long)]
+        task: String,
+        /// transporter:CKPT, as `kt eval --policy` takes it.
+        #[arg(long)]
+        policy: String,
+        /// Folder of demo files (DIR/TASK/*.mcap, or DIR/*.mcap), e.g. test-split demos recorded
+        /// on the evaluation's seeds.
+        #[arg(long)]
+        demos: PathBuf,
+        /// The demos' split.
+        #[arg(long, default_value = "test")]
+        split: String,
+        /// Output folder: offline.jsonl (one line per keyframe), offline.md and offline.json
+        /// (the table per keyframe index, with the run's commit, checkpoint and demos).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Result folders: merge shards.
     Results {
         #[command(subcommand)]
@@ -332,6 +353,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
             eval(&task, &policy, options, inference_batch, &out, shard, shards)
         }
+        Command::Offline { task, policy, demos, split, out } => offline(&task, &policy, &demos, &split, &out),
         Command::Results { what: ResultsWhat::Merge { dirs, out, allow_partial } } => {
             let refs: Vec<&std::path::Path> = dirs.iter().map(|d| d.as_path()).collect();
             let s = harness::eval::merge(&refs, &out, allow_partial).map_err(anyhow::Error::msg)?;
@@ -393,6 +415,68 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// `kt offline`: loads the task's checkpoint as `kt eval` does, proposes on every keyframe
+/// observation of the demos and writes the rows and the table per keyframe index.
+fn offline(
+    task: &str,
+    policy_spec: &str,
+    demos: &std::path::Path,
+    split: &str,
+    out: &std::path::Path,
+) -> Result<ExitCode> {
+    let Some(ckpt) = policy_spec.strip_prefix("transporter:") else {
+        bail!("--policy must be transporter:CKPT (got {policy_spec})");
+    };
+    tasks::by_name(task).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let split = harness::demo::Split::parse(split)
+        .ok_or_else(|| anyhow::anyhow!("--split must be train or test (got {split})"))?;
+    let dir = policy::manifest::resolve(std::path::Path::new(ckpt), task).map_err(anyhow::Error::msg)?;
+    let model = policy::InferenceModel::load(&dir, None)?;
+    if let Some(trained) = model.task.as_deref().filter(|&trained| trained != task) {
+        bail!("{}: the checkpoint was trained for task {trained}, not {task}", dir.display());
+    }
+    let cell = model.config.model.cell(model.config.model.levels - 1);
+    let config = serde_json::to_value(&model.config)?;
+    let policy = policy::TransporterPolicy::new(model, policy_spec);
+    let rows = policy::offline::propose_on_demos(&policy, demos, task, split).map_err(anyhow::Error::msg)?;
+    let summary = policy::offline::summarize(&rows, cell);
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut lines = String::new();
+    for r in &rows {
+        lines.push_str(&serde_json::to_string(r)?);
+        lines.push('\n');
+    }
+    let write = |name: &str, text: &str| {
+        let path = out.join(name);
+        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
+    };
+    write("offline.jsonl", &lines)?;
+    let table = policy::offline::markdown(&summary, cell);
+    let header = format!(
+        "# Offline evaluation: {task}\n\nPolicy {policy_spec} ({}), {} keyframes of the {} demos in {}, commit {}.\n\n",
+        dir.display(),
+        rows.len(),
+        split.name(),
+        demos.display(),
+        git_commit()
+    );
+    write("offline.md", &format!("{header}{table}"))?;
+    let record = serde_json::json!({
+        "task": task,
+        "policy": policy_spec,
+        "checkpoint": dir.display().to_string(),
+        "demos": demos.display().to_string(),
+        "split": split.name(),
+        "git_commit": git_commit(),
+        "within_m": cell,
+        "config": config,
+        "keyframes": summary,
+    });
+    write("offline.json", &serde_json::to_string_pretty(&record)?)?;
+    print!("{table}");
+    Ok(ExitCode::SUCCESS)
 }
 
 fn robot(

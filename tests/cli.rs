@@ -327,6 +327,59 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
     assert_eq!(manifest["checkpoints"]["push_buttons"], "pb_run");
     assert_eq!(manifest["checkpoints"]["open_drawer"], "od_run");
     let policy = format!("transporter:{}", ckpt.display());
+    // Offline evaluation on the held-out demo: one row per keyframe, in order, against the
+    // demo's own keyframes, and one table row per keyframe index.
+    let offline = root.join("offline");
+    let (code, out, err) = kt(&[
+        "offline",
+        "--task",
+        "push_buttons",
+        "--policy",
+        &policy,
+        "--demos",
+        h,
+        "--out",
+        offline.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let samples: Vec<harness::demo::Sample> =
+        harness::demo::SampleStream::open(&held_out.join("push_buttons")).unwrap().collect::<Result<_, _>>().unwrap();
+    let rows: Vec<serde_json::Value> = std::fs::read_to_string(offline.join("offline.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), samples.len());
+    for (r, s) in rows.iter().zip(&samples) {
+        assert_eq!(r["keyframe"], s.index, "{r}");
+        assert_eq!(r["demo_open"], s.action.gripper_open > 0.5, "{r}");
+        let demo: Vec<f64> = r["demo_position"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        assert_eq!(demo, s.reached_pose.translation.to_array(), "the reached pose is the reference");
+        let proposed: Vec<f64> =
+            r["proposed_position"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let d = demo.iter().zip(&proposed).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        assert!((r["translation_error"].as_f64().unwrap() - d).abs() < 1e-9, "{r}");
+    }
+    let table: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(offline.join("offline.json")).unwrap()).unwrap();
+    assert_eq!(table["keyframes"].as_array().unwrap().len(), samples.len(), "one demo: a row per keyframe");
+    assert!(table["git_commit"].is_string() && table["config"]["model"].is_object(), "{table}");
+    // Held-out demos given as training ones are refused by their split.
+    let (code, _, err) = kt(&[
+        "offline",
+        "--task",
+        "push_buttons",
+        "--policy",
+        &policy,
+        "--demos",
+        h,
+        "--split",
+        "train",
+        "--out",
+        offline.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("test") && err.contains("train"), "{err}");
     let results = root.join("results");
     let (code, out, err) = kt(&[
         "eval",

@@ -117,6 +117,10 @@ fn demo_augmentation_adds_frames_towards_each_keyframe(ep: &harness::demo::Episo
         let first = every3.iter().find(|s| s.index == k.index).unwrap();
         assert_eq!(first, k, "each keyframe's own sample comes first");
     }
+    // Only the keyframes' own samples are marked as their start: one per keyframe.
+    assert!(keyframes.iter().all(|k| k.keyframe_start));
+    let starts: Vec<_> = all.iter().filter(|s| s.keyframe_start).cloned().collect();
+    assert_eq!(starts, keyframes, "the dense frames are not keyframe starts");
 }
 
 /// Leaving out the dense frames near their keyframe: exactly those closer than the distance go,

@@ -80,6 +80,13 @@ pub struct TrainingConfig {
     pub cosine_decay: bool,
     #[config(default = 4)]
     pub batch_size: usize,
+    /// The share of each batch's samples drawn from the keyframes' own samples only, the rest
+    /// from all samples alike (0: all alike, as PerAct's replay buffer). With PerAct's demo
+    /// augmentation a keyframe that moves nothing but the gripper (a release) has one sample
+    /// per demo against the dense frames' many on the way to the keyframe before it; drawing
+    /// keyframes more often weighs it back. A deviation from the paper where above 0.
+    #[config(default = 0.0)]
+    pub keyframe_share: f64,
 }
 
 impl KeyframeTransporterConfig {
@@ -234,6 +241,7 @@ impl TrainingConfig {
         within("warmup_steps", self.warmup_steps, 0, 10_000_000)?;
         finite("mask_weight", self.mask_weight, 0.0, 1e6, false)?;
         finite("learning_rate", self.learning_rate, 0.0, 1.0, true)?;
+        finite("keyframe_share", self.keyframe_share, 0.0, 1.0, false)?;
         Ok(())
     }
 
@@ -529,13 +537,14 @@ const MODEL_KEYS: [(&str, Kind); 13] = [
 ];
 
 /// Every key of the training config besides `model`, and the type of its value.
-const TRAINING_KEYS: [(&str, Kind); 6] = [
+const TRAINING_KEYS: [(&str, Kind); 7] = [
     ("mask_weight", Kind::Number),
     ("augment", Kind::Flag),
     ("learning_rate", Kind::Number),
     ("warmup_steps", Kind::Count),
     ("cosine_decay", Kind::Flag),
     ("batch_size", Kind::Count),
+    ("keyframe_share", Kind::Number),
 ];
 
 /// Keys without a default (all the model's).
@@ -597,6 +606,10 @@ mod tests {
         assert!(e.contains("not JSON"), "{e}");
         let e = err(&["use_mask=false", "model.use_mask=true"]);
         assert!(e.contains("\"model.use_mask\" is set twice"), "{e}");
+        let e = err(&["keyframe_share=1.5"]);
+        assert!(e.contains("keyframe_share is 1.5") && e.contains("[0, 1]"), "{e}");
+        let e = err(&["keyframe_share=-0.1"]);
+        assert!(e.contains("keyframe_share is -0.1"), "{e}");
         let e = err(&["rotation_recursion=9"]);
         assert!(e.contains("rotation_recursion") && e.contains("at most"), "{e}");
     }

@@ -144,5 +144,6 @@ pub fn from_demo(t: &Transporter, s: &Sample) -> Option<TrainSample> {
         label,
         action: s.reached_pose,
         mask_labels: mask,
+        keyframe: s.keyframe_start,
     })
 }

@@ -13,13 +13,25 @@ fn scene_origin() -> [f64; 3] {
 
 /// The batch of step `step`: samples and augmentations drawn from a random stream of that
 /// step's own (the run's seed, stream `step`), so a run resumed from a checkpoint at any step
-/// draws exactly the batches of a run that never stopped.
+/// draws exactly the batches of a run that never stopped. Each sample is drawn from the
+/// keyframes' own samples with probability `keyframe_share` (where there are any), else from
+/// all samples alike.
 pub fn batch_for_step(t: &Transporter, samples: &[TrainSample], step: usize) -> Vec<TrainSample> {
     let mut rng = ChaCha8Rng::seed_from_u64(t.seed);
     rng.set_stream(step as u64);
+    let share = t.config.keyframe_share;
+    let keyframes: Vec<usize> =
+        if share > 0.0 { (0..samples.len()).filter(|&i| samples[i].keyframe).collect() } else { Vec::new() };
     (0..t.config.batch_size)
         .map(|_| {
-            let s = &samples[rng.random_range(0..samples.len())];
+            // With no share, one draw per sample, as before the option existed: the batches of
+            // earlier runs are drawn again.
+            let from_keyframes = !keyframes.is_empty() && rng.random::<f64>() < share;
+            let s = if from_keyframes {
+                &samples[keyframes[rng.random_range(0..keyframes.len())]]
+            } else {
+                &samples[rng.random_range(0..samples.len())]
+            };
             if t.config.augment {
                 t.augment(s, scene_origin(), &mut rng)
             } else {

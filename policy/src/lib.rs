@@ -16,6 +16,7 @@ pub mod manifest;
 pub mod model;
 pub mod nets;
 pub mod norm_act;
+pub mod offline;
 pub mod phases;
 pub mod rotate;
 pub mod sampling;

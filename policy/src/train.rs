@@ -30,6 +30,9 @@ pub struct TrainSample {
     /// discretizes; augmentation moves it.
     pub action: DPose3,
     pub mask_labels: Option<Vec<i8>>,
+    /// Whether the observation is the one its keyframe starts from (not a dense frame of
+    /// PerAct's demo augmentation); `keyframe_share` draws these more often.
+    pub keyframe: bool,
 }
 
 /// What inference chose: the cell and rotation at every level, then open and ignore-collisions.
@@ -287,7 +290,7 @@ impl Transporter {
                 let moved = crate::augment::resample_grid(&two, 2, q, local, cell, &g2.inverse());
                 (0..n).map(|i| if moved[i] > 0.99 { (moved[n + i] > 0.5) as i8 } else { -1 }).collect()
             });
-            return TrainSample { scene, crop, proprio: s.proprio, label, action, mask_labels };
+            return TrainSample { scene, crop, proprio: s.proprio, label, action, mask_labels, keyframe: s.keyframe };
         }
         s.clone()
     }
@@ -715,5 +718,5 @@ pub fn synthetic_sample(t: &Transporter, seed: u64) -> TrainSample {
     debug_assert_eq!(crop.len(), cfg.in_channels * q * q * q);
     let scene = crate::data::input_channels(cfg, grid.data, res);
     let proprio = [if label.open { 1.0 } else { -1.0 }, rng.random_range(-1.0..=1.0)];
-    TrainSample { scene, crop, proprio, label, action: pose, mask_labels }
+    TrainSample { scene, crop, proprio, label, action: pose, mask_labels, keyframe: true }
 }

@@ -100,7 +100,8 @@ fn augmentation_keeps_the_crop_matching_the_scene_at_the_moved_action() {
         let crop = input_channels(&config, inhand_crop(&grid, &action, config.crop_res, cell), config.crop_res);
         let label = t.label_for(&action, [0.0; 3], true, false).unwrap();
         let scene = input_channels(&config, grid.data.clone(), res);
-        let s = policy::TrainSample { scene, crop, proprio: [1.0, 1.0], label, action, mask_labels: None };
+        let s =
+            policy::TrainSample { scene, crop, proprio: [1.0, 1.0], label, action, mask_labels: None, keyframe: true };
         let a = t.augment(&s, [0.0; 3], &mut rng);
         assert_ne!(a.action, s.action);
         let mut moved = VoxelGrid::empty(res, [0.0; 3], [1.0; 3]);

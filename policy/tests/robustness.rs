@@ -9,7 +9,7 @@ use common::Scratch;
 
 use burn::config::Config;
 use policy::fit::{batch_for_step, fit};
-use policy::{synthetic_sample, KeyframeTransporterConfig, TrainingConfig, Transporter};
+use policy::{synthetic_sample, KeyframeTransporterConfig, TrainSample, TrainingConfig, Transporter};
 use std::path::Path;
 
 fn tiny_model() -> KeyframeTransporterConfig {
@@ -310,6 +310,31 @@ fn a_run_with_a_schedule_resumed_after_a_crash_reproduces_an_uninterrupted_run()
     fit(&mut resumed, &samples, 4, 0, &crashed, |s| losses.push(s.loss)).unwrap();
     assert_eq!(losses, straight_losses);
     assert_eq!(weights(&resumed), weights(&straight));
+}
+
+#[test]
+fn keyframe_share_draws_the_keyframes_own_samples_as_often_as_asked() {
+    let make = |share: f64| Transporter::new(tiny().with_augment(false).with_keyframe_share(share), 11).unwrap();
+    // Two keyframe samples among six: the others stand for dense frames.
+    let samples: Vec<_> =
+        (0..6).map(|i| TrainSample { keyframe: i < 2, ..synthetic_sample(&make(0.0), 700 + i) }).collect();
+    let drawn = |share: f64| -> (usize, usize) {
+        let t = make(share);
+        let all: Vec<TrainSample> = (0..300).flat_map(|step| batch_for_step(&t, &samples, step)).collect();
+        (all.iter().filter(|s| s.keyframe).count(), all.len())
+    };
+    let (k, n) = drawn(1.0);
+    assert_eq!((k, n), (n, 1200), "a share of 1 draws keyframes only");
+    // Alike: about 2 in 6; half from the keyframes: about 1/2 + 1/2 x 2/6 = 2/3.
+    let (k, n) = drawn(0.0);
+    let alike = k as f64 / n as f64;
+    assert!((0.28..0.39).contains(&alike), "{alike}");
+    let (k, n) = drawn(0.5);
+    let half = k as f64 / n as f64;
+    assert!((0.61..0.72).contains(&half), "{half}");
+    // No keyframe samples at all: the share has nothing to draw from, and all samples are drawn.
+    let dense: Vec<_> = samples.iter().map(|s| TrainSample { keyframe: false, ..s.clone() }).collect();
+    assert_eq!(batch_for_step(&make(0.5), &dense, 3).len(), 4);
 }
 
 #[test]

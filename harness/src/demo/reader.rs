@@ -56,6 +56,9 @@ pub struct Sample {
     /// The tool pose reached by the action (PerAct labels with the pose at the keyframe).
     pub reached_pose: DPose3,
     pub next_observation: Observation,
+    /// Whether `observation` is the frame the keyframe starts from (the previous keyframe's
+    /// end), not a dense frame on the way (demo augmentation).
+    pub keyframe_start: bool,
 }
 
 /// Which dense frames of a demo become training samples besides the keyframes' own.
@@ -132,6 +135,7 @@ impl Episode {
                     action: a.clone(),
                     reached_pose: reached,
                     next_observation: self.frames[a.frame].observation.clone(),
+                    keyframe_start: f == from,
                 });
             }
             from = a.frame;
