@@ -54,8 +54,8 @@ pub fn propose_on_demos(
     if samples.is_empty() {
         return Err(format!("{}: no {} keyframes of {task}", dir.display(), split.name()));
     }
-    // One forward pass per demo's worth of keyframes: the batch gives each observation the
-    // keyframe it would get alone.
+    // Eight observations per forward pass: a batch gives each observation the keyframe it
+    // would get alone (`act_batch`).
     let mut out = Vec::with_capacity(samples.len());
     for chunk in samples.chunks(8) {
         let observations: Vec<_> = chunk.iter().map(|s| s.observation.clone()).collect();
