@@ -417,6 +417,20 @@ fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
+/// `task`'s checkpoint folder under `root` (through its manifest, as `kt train` writes it) and
+/// the model in it, refused if it was trained for another task.
+fn task_checkpoint(root: &std::path::Path, task: &str) -> Result<(PathBuf, policy::InferenceModel)> {
+    let dir = policy::manifest::resolve(root, task).map_err(anyhow::Error::msg)?;
+    let model = policy::InferenceModel::load(&dir, None)?;
+    if let Some(trained) = model.task.as_deref().filter(|&trained| trained != task) {
+        bail!(
+            "{}: the checkpoint was trained for task {trained}, not {task} (give a folder holding one checkpoint per task, DIR/TASK/)",
+            dir.display()
+        );
+    }
+    Ok((dir, model))
+}
+
 /// `kt offline`: loads the task's checkpoint as `kt eval` does, proposes on every keyframe
 /// observation of the demos and writes the rows and the table per keyframe index.
 fn offline(
@@ -432,11 +446,7 @@ fn offline(
     tasks::by_name(task).map_err(|e| anyhow::anyhow!("{e}"))?;
     let split = harness::demo::Split::parse(split)
         .ok_or_else(|| anyhow::anyhow!("--split must be train or test (got {split})"))?;
-    let dir = policy::manifest::resolve(std::path::Path::new(ckpt), task).map_err(anyhow::Error::msg)?;
-    let model = policy::InferenceModel::load(&dir, None)?;
-    if let Some(trained) = model.task.as_deref().filter(|&trained| trained != task) {
-        bail!("{}: the checkpoint was trained for task {trained}, not {task}", dir.display());
-    }
+    let (dir, model) = task_checkpoint(std::path::Path::new(ckpt), task)?;
     let cell = model.config.model.cell(model.config.model.levels - 1);
     let config = serde_json::to_value(&model.config)?;
     let policy = policy::TransporterPolicy::new(model, policy_spec);
@@ -1109,16 +1119,8 @@ fn eval(
         let root = std::path::PathBuf::from(ckpt);
         let mut g = Vec::new();
         for t in task_list {
-            let dir = policy::manifest::resolve(&root, t.name()).map_err(anyhow::Error::msg)?;
             // Loaded here so a bad checkpoint is reported before any episode runs.
-            let tr = policy::InferenceModel::load(&dir, None)?;
-            if let Some(trained) = tr.task.as_deref().filter(|&trained| trained != t.name()) {
-                bail!(
-                    "{}: the checkpoint was trained for task {trained}, not {} (give a folder holding one checkpoint per task, DIR/TASK/)",
-                    dir.display(),
-                    t.name()
-                );
-            }
+            let (dir, tr) = task_checkpoint(&root, t.name())?;
             let config = serde_json::to_value(&tr.config).unwrap_or_default();
             let name = format!("transporter:{ckpt}");
             let label = name.clone();

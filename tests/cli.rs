@@ -330,17 +330,13 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
     // Offline evaluation on the held-out demo: one row per keyframe, in order, against the
     // demo's own keyframes, and one table row per keyframe index.
     let offline = root.join("offline");
-    let (code, out, err) = kt(&[
-        "offline",
-        "--task",
-        "push_buttons",
-        "--policy",
-        &policy,
-        "--demos",
-        h,
-        "--out",
-        offline.to_str().unwrap(),
-    ]);
+    let o = offline.to_str().unwrap();
+    let run_offline = |extra: &[&str]| {
+        let mut args = vec!["offline", "--task", "push_buttons", "--policy", &policy, "--demos", h, "--out", o];
+        args.extend_from_slice(extra);
+        kt(&args)
+    };
+    let (code, out, err) = run_offline(&[]);
     assert_eq!(code, 0, "{out}\n{err}");
     let samples: Vec<harness::demo::Sample> =
         harness::demo::SampleStream::open(&held_out.join("push_buttons")).unwrap().collect::<Result<_, _>>().unwrap();
@@ -365,19 +361,7 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
     assert_eq!(table["keyframes"].as_array().unwrap().len(), samples.len(), "one demo: a row per keyframe");
     assert!(table["git_commit"].is_string() && table["config"]["model"].is_object(), "{table}");
     // Held-out demos given as training ones are refused by their split.
-    let (code, _, err) = kt(&[
-        "offline",
-        "--task",
-        "push_buttons",
-        "--policy",
-        &policy,
-        "--demos",
-        h,
-        "--split",
-        "train",
-        "--out",
-        offline.to_str().unwrap(),
-    ]);
+    let (code, _, err) = run_offline(&["--split", "train"]);
     assert_ne!(code, 0);
     assert!(err.contains("test") && err.contains("train"), "{err}");
     let results = root.join("results");

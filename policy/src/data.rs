@@ -75,6 +75,15 @@ pub fn mask_labels(
         .collect()
 }
 
+/// The folder of `task`'s demos under `demos` (`demos/TASK` where it exists, else `demos`
+/// itself) and its samples as a stream that refuses files of another task or split.
+pub fn task_demo_stream(demos: &Path, task: &str, split: Split) -> Result<(PathBuf, SampleStream), String> {
+    let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
+    let expected = Expected { task: Some(task.to_string()), split: Some(split) };
+    let stream = SampleStream::open_expecting(&dir, expected).map_err(|e| e.to_string())?;
+    Ok((dir, stream))
+}
+
 /// One task's training samples, read from a folder of demo files.
 pub struct DemoSamples {
     pub samples: Vec<TrainSample>,
@@ -99,9 +108,7 @@ pub fn load_demo_samples(
     augmentation: DemoAugmentation,
     on_skip: &mut dyn FnMut(&str),
 ) -> Result<DemoSamples, String> {
-    let dir = if demos.join(task).is_dir() { demos.join(task) } else { demos.to_path_buf() };
-    let expected = Expected { task: Some(task.to_string()), split: Some(split) };
-    let stream = SampleStream::open_expecting(&dir, expected).map_err(|e| e.to_string())?;
+    let (dir, stream) = task_demo_stream(demos, task, split)?;
     let (mut samples, mut outside, mut skipped) = (Vec::new(), 0, 0);
     for s in stream.with_augmentation(augmentation) {
         match s {

@@ -9,7 +9,9 @@
 //! actions changed the scene (the episode's observation), by keyframe.
 
 use crate::act::TransporterPolicy;
-use harness::demo::{Expected, Sample, SampleStream, Split};
+use crate::data::task_demo_stream;
+use harness::demo::{Sample, Split};
+use harness::math::rotation_angle_between;
 use serde::Serialize;
 use std::path::Path;
 
@@ -47,9 +49,7 @@ pub fn propose_on_demos(
     task: &str,
     split: Split,
 ) -> Result<Vec<KeyframeProposal>, String> {
-    let dir = if dir.join(task).is_dir() { dir.join(task) } else { dir.to_path_buf() };
-    let expected = Expected { task: Some(task.to_string()), split: Some(split) };
-    let stream = SampleStream::open_expecting(&dir, expected).map_err(|e| e.to_string())?;
+    let (dir, stream) = task_demo_stream(dir, task, split)?;
     let samples: Vec<Sample> = stream.collect::<Result<_, _>>().map_err(|e| e.to_string())?;
     if samples.is_empty() {
         return Err(format!("{}: no {} keyframes of {task}", dir.display(), split.name()));
@@ -68,9 +68,6 @@ pub fn propose_on_demos(
 
 fn proposal(s: &Sample, k: &harness::execute::Keyframe) -> KeyframeProposal {
     let q = k.pose.rotation.normalize();
-    let demo_rotation = s.reached_pose.rotation.normalize();
-    // |<q, r>| = cos(angle / 2) for unit quaternions, whatever their signs.
-    let dot = q.dot(demo_rotation).abs().min(1.0);
     KeyframeProposal {
         demo: s.file.file_name().map_or_else(|| s.file.display().to_string(), |n| n.to_string_lossy().into_owned()),
         keyframe: s.index,
@@ -83,7 +80,7 @@ fn proposal(s: &Sample, k: &harness::execute::Keyframe) -> KeyframeProposal {
         proposed_open: k.gripper_open > 0.5,
         proposed_ignore_collisions: k.ignore_collisions,
         translation_error: k.pose.translation.distance(s.reached_pose.translation),
-        rotation_error_deg: (2.0 * dot.acos()).to_degrees(),
+        rotation_error_deg: rotation_angle_between(q, s.reached_pose.rotation.normalize()).to_degrees(),
     }
 }
 
