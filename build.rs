@@ -18,4 +18,31 @@ fn main() {
             println!("cargo:rerun-if-changed={git_dir}/{f}");
         }
     }
+    // An edit that is not staged changes neither HEAD nor the index: without watching the
+    // sources themselves, a build after it would keep the clean commit of the build before.
+    if let Some(root) = run(&["rev-parse", "--show-toplevel"]) {
+        for d in WATCHED {
+            let path = std::path::Path::new(&root).join(d);
+            if path.exists() {
+                println!("cargo:rerun-if-changed={}", path.display());
+            }
+        }
+    }
 }
+
+/// What the programs are built from, relative to the repository's root: a change to any of
+/// them makes the tree dirty (a folder is watched whole, cargo scanning it for changes).
+const WATCHED: &[&str] = &[
+    "Cargo.toml",
+    "Cargo.lock",
+    "build.rs",
+    "src",
+    "harness",
+    "tasks",
+    "policy",
+    "scenes",
+    "third_party",
+    "python/Cargo.toml",
+    "python/build.rs",
+    "python/src",
+];
