@@ -11,7 +11,10 @@ fn main() {
             .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
     };
     let commit = run(&["rev-parse", "HEAD"]).unwrap_or_else(|| "unknown".into());
-    let dirty = run(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    // `--no-optional-locks`: a plain `git status` rewrites the index it reads, which is watched
+    // below, so every build would run this script and relink the program again.
+    let dirty =
+        run(&["--no-optional-locks", "status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
     println!("cargo:rustc-env=KT_GIT_COMMIT={}{}", commit, if dirty { "-dirty" } else { "" });
     if let Some(git_dir) = run(&["rev-parse", "--absolute-git-dir"]) {
         for f in ["HEAD", "index"] {
