@@ -816,13 +816,9 @@ def kt_render(kt, size, frames):
 
 def kt_version(kt):
     out = subprocess.run([str(kt), "--version"], capture_output=True, text=True)
-    # clap prints "kt 0.1.0"; the name is the row's label already.
-    version = out.stdout.strip().removeprefix("kt ") if out.returncode == 0 else "(no --version)"
-    git = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=REPO)
-    if git.returncode == 0:
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, cwd=REPO)
-        version += f", commit {git.stdout.strip()}" + (" (with local changes)" if dirty.stdout.strip() else "")
-    return version
+    # kt prints "kt 0.1.0, commit HASH[-dirty]": the commit the binary was built from, which
+    # need not be the checkout's. The name is the row's label already.
+    return out.stdout.strip().removeprefix("kt ") if out.returncode == 0 else "(no --version)"
 
 
 # ---------------------------------------------------------------------------------------------

@@ -10,8 +10,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+/// `kt --version`: the crate version and the commit the program was built from, so that a
+/// benchmark run with a binary from another build names that build, not the checkout's.
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), ", commit ", env!("KT_GIT_COMMIT"));
+
 #[derive(Parser)]
-#[command(name = "kt", version, about = "Simulation-in-the-loop harness for keyframe imitation learning")]
+#[command(name = "kt", version = VERSION, about = "Simulation-in-the-loop harness for keyframe imitation learning")]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -33,6 +33,23 @@ fn last_json(stdout: &str) -> serde_json::Value {
 }
 
 #[test]
+fn version_names_the_commit_the_program_was_built_from() {
+    let (code, out, err) = kt(&["--version"]);
+    assert_eq!(code, 0, "{err}");
+    let head = Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into());
+    let prefix = format!("kt {}, commit ", env!("CARGO_PKG_VERSION"));
+    let commit = out.trim().strip_prefix(&prefix).unwrap_or_else(|| panic!("kt --version printed {out:?}"));
+    assert_eq!(commit.strip_suffix("-dirty").unwrap_or(commit), head, "kt --version printed {out:?}");
+}
+
+#[test]
 fn robot_prints_the_chain_and_the_flange_pose() {
     let (code, out, err) = kt(&["robot", "--fk", "0,-1.5707963267948966,0,-1.5707963267948966,0,0", "--link", "tool0"]);
     assert_eq!(code, 0, "{err}");
