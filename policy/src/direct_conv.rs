@@ -66,6 +66,59 @@ fn cells_of(ob: usize, ow: usize) -> usize {
     CELLS_16.into_iter().min_by_key(|n| ow.div_ceil(*n) * n).expect("CELLS_16 is not empty")
 }
 
+/// Cells per block of 16 output channels in the AVX-512 kernel, by preference: one 16-lane
+/// register per cell, so up to 13 sums fit beside the weights (32 registers). 12 fills lines of
+/// 24 and 48, 13 and 9 the 13^3 and 9^3 grids whole.
+const CELLS_512: [usize; 8] = [12, 13, 9, 8, 7, 6, 5, 4];
+
+/// Which registers the forward kernel keeps a 16-channel block's sums in. Both sum every output
+/// value in the same order (taps, then input channels, one fused multiply-add each, from zero),
+/// so they give the same bits; only the cells per block differ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Lanes {
+    /// Two 8-lane AVX2 registers per cell, 4 to 6 cells per block (16 registers in all).
+    Avx2,
+    /// One 16-lane AVX-512 register per cell, 4 to 13 cells per block (32 registers): half the
+    /// instructions, and on a CPU with 512-bit multipliers (AMD Zen 5, Intel since Skylake-SP)
+    /// up to twice the multiply-adds per cycle.
+    Avx512,
+}
+
+impl Lanes {
+    /// The widest this CPU runs (AVX2 where it lacks AVX-512F; only called where `available`).
+    fn widest() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return Lanes::Avx512;
+        }
+        Lanes::Avx2
+    }
+
+    /// Whether this CPU runs these lanes' kernel.
+    fn available(self) -> bool {
+        match self {
+            Lanes::Avx2 => available(),
+            #[cfg(target_arch = "x86_64")]
+            Lanes::Avx512 => available() && std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            Lanes::Avx512 => false,
+        }
+    }
+
+    /// The cells per block of `ob` output channels along lines of `ow` cells: the AVX2 choice
+    /// ([`cells_of`]) except for 16-channel blocks in AVX-512, the entry of [`CELLS_512`] that
+    /// pads the line least (the first among equals). [`CELLS_512`] holds [`CELLS_16`], so it
+    /// never pads more than AVX2 does, and [`Shape::new`]'s check holds for both.
+    fn cells(self, ob: usize, ow: usize) -> usize {
+        match (self, ob) {
+            (Lanes::Avx512, 16) => {
+                CELLS_512.into_iter().min_by_key(|n| ow.div_ceil(*n) * n).expect("CELLS_512 is not empty")
+            }
+            _ => cells_of(ob, ow),
+        }
+    }
+}
+
 /// Whether this CPU runs the kernels.
 fn available() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -223,7 +276,23 @@ pub(crate) fn forward(
     w_dims: [usize; 5],
     padding: usize,
 ) -> Option<Vec<f32>> {
-    let (s, ob, cells) = Shape::new(x_dims, w_dims, padding)?;
+    forward_in(Lanes::widest(), x, x_dims, w, w_dims, padding)
+}
+
+/// [`forward`] in the given lanes, which the CPU must run.
+fn forward_in(
+    lanes: Lanes,
+    x: &[f32],
+    x_dims: [usize; 5],
+    w: &[f32],
+    w_dims: [usize; 5],
+    padding: usize,
+) -> Option<Vec<f32>> {
+    let (mut s, ob, _) = Shape::new(x_dims, w_dims, padding)?;
+    assert!(lanes.available(), "this CPU does not run the {lanes:?} kernel");
+    // Shape::new pads the lines to AVX2's blocks; these lanes' blocks may be longer.
+    let cells = lanes.cells(ob, s.out[2]);
+    s.wp = s.out[2].div_ceil(cells) * cells + s.k[2] - 1;
     let xp = channels_last_padded(x, &s);
     let wk = pack_weights(w, &s, ob);
     let [od, oh, ow] = s.out;
@@ -239,20 +308,33 @@ pub(crate) fn forward(
         let weights = &wk[blk * s.taps() * s.c * ob..(blk + 1) * s.taps() * s.c * ob];
         let start = Instant::now();
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `available` checked AVX2 and FMA (Shape::new); the plane's reads stay inside
+        // SAFETY: `available` checked AVX2 and FMA (Shape::new), and the assert above these
+        // lanes' own features; the plane's reads stay inside
         // xp (the padded lines reach a whole number of blocks plus the kernel's width), and its
         // writes are channels blk * ob.. of plane z of item bi, this task's alone.
         unsafe {
-            match (ob, cells) {
-                (16, 6) => kernels::forward_plane::<2, 6>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
-                (16, 5) => kernels::forward_plane::<2, 5>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
-                (16, 4) => kernels::forward_plane::<2, 4>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
-                (8, 12) => kernels::forward_plane::<1, 12>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
-                _ => unreachable!("block_of and cells_of give 16 x 6, 5 or 4, or 8 x 12"),
+            match (lanes, ob, cells) {
+                (Lanes::Avx512, 16, 12) => {
+                    kernels::forward_plane_512::<12>(&xp, &s, bi, z, weights, dst.get(), blk * ob)
+                }
+                (Lanes::Avx512, 16, 13) => {
+                    kernels::forward_plane_512::<13>(&xp, &s, bi, z, weights, dst.get(), blk * ob)
+                }
+                (Lanes::Avx512, 16, 9) => kernels::forward_plane_512::<9>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (Lanes::Avx512, 16, 8) => kernels::forward_plane_512::<8>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (Lanes::Avx512, 16, 7) => kernels::forward_plane_512::<7>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (Lanes::Avx512, 16, 6) => kernels::forward_plane_512::<6>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (Lanes::Avx512, 16, 5) => kernels::forward_plane_512::<5>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (Lanes::Avx512, 16, 4) => kernels::forward_plane_512::<4>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (_, 16, 6) => kernels::forward_plane::<2, 6>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (_, 16, 5) => kernels::forward_plane::<2, 5>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (_, 16, 4) => kernels::forward_plane::<2, 4>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                (_, 8, 12) => kernels::forward_plane::<1, 12>(&xp, &s, bi, z, weights, dst.get(), blk * ob),
+                _ => unreachable!("Lanes::cells gives CELLS_512 or CELLS_16 for 16 channels, 12 for 8"),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = (bi, z, weights, dst, cells);
+        let _ = (bi, z, weights, dst, cells, lanes);
         // The blocks' multiply-adds, the cells past a line's end included.
         count_products((oh * ow.div_ceil(cells) * cells * ob * s.c * s.taps()) as u64, start.elapsed());
     });
@@ -568,6 +650,64 @@ mod kernels {
         }
     }
 
+    /// [`forward_plane`] for 16 output channels o0.. o0 + 16 in AVX-512: each block of NC cells
+    /// keeps one 16-lane register of sums per cell, and each input value is broadcast into its
+    /// multiply-add. The sums run in `forward_plane`'s order, so the values are its bits.
+    ///
+    /// # Safety
+    /// AVX-512F; otherwise as [`forward_plane`], the lines padded to whole blocks of NC cells.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn forward_plane_512<const NC: usize>(
+        xp: &[f32],
+        s: &Shape,
+        bi: usize,
+        z: usize,
+        w: &[f32],
+        out: *mut f32,
+        o0: usize,
+    ) {
+        let [od, oh, ow] = s.out;
+        let [kd, kh, kw] = s.k;
+        let [plane, line] = s.strides();
+        let cp = s.cp;
+        let base = xp.as_ptr().add((bi * s.dp() + z) * plane);
+        let channels = (s.o - o0).min(16);
+        for y in 0..oh {
+            for x0 in (0..ow).step_by(NC) {
+                let mut acc = [_mm512_setzero_ps(); NC];
+                let mut wi = w.as_ptr();
+                for a in 0..kd {
+                    for bb in 0..kh {
+                        let row = base.add(a * plane + (y + bb) * line + x0 * cp);
+                        for e in 0..kw {
+                            let cell = row.add(e * cp);
+                            for ci in 0..s.c {
+                                let wv = _mm512_loadu_ps(wi);
+                                wi = wi.add(16);
+                                for (i, sum) in acc.iter_mut().enumerate() {
+                                    *sum = _mm512_fmadd_ps(_mm512_set1_ps(*cell.add(i * cp + ci)), wv, *sum);
+                                }
+                            }
+                        }
+                    }
+                }
+                // Whole registers out first, as in forward_plane; then each channel's run of
+                // cells, contiguous in out.
+                let mut tile = [[0f32; 16]; NC];
+                for (t, sum) in tile.iter_mut().zip(&acc) {
+                    _mm512_storeu_ps(t.as_mut_ptr(), *sum);
+                }
+                let cells = NC.min(ow - x0);
+                for j in 0..channels {
+                    let dst = out.add((((bi * s.o + o0 + j) * od + z) * oh + y) * ow + x0);
+                    for (i, t) in tile[..cells].iter().enumerate() {
+                        *dst.add(i) = t[j];
+                    }
+                }
+            }
+        }
+    }
+
     /// Adds plane z of batch item `bi` to the partial weight gradient `acc` [taps][cp / CB][o /
     /// ob][CB][ob] (ob = 8 NB): per output line, tap and block of CB input channels x ob output
     /// channels, the line's cells summed in NB x CB registers, then added to `acc`.
@@ -738,6 +878,47 @@ pub(crate) mod tests {
         ([2, 8, 6, 12, 12], 10, 3, 1),
         ([1, 8, 4, 16, 24], 8, 3, 1),
     ];
+
+    /// The AVX-512 kernel against the AVX2 one, bit for bit, on lines of every length from 1 to
+    /// 30 cells (each of CELLS_512's blocks, lines ending mid-block and in whole blocks), with
+    /// 16 and 40 output channels (a last block half zero weights), 3^3 "same" and 1^3 kernels,
+    /// and a batch of 2.
+    #[test]
+    fn the_avx512_kernel_gives_the_avx2_kernels_bits() {
+        if !Lanes::Avx512.available() {
+            eprintln!("this CPU lacks AVX-512F: only the AVX2 kernel runs here");
+            return;
+        }
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut random = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+                })
+                .collect()
+        };
+        let mut compared = std::collections::BTreeSet::new();
+        for ow in 1..=30 {
+            for (b, c, o, k, p) in [(1, 16, 16, 3, 1), (2, 5, 40, 3, 1), (1, 16, 32, 1, 0)] {
+                let x_dims = [b, c, 3, 2, ow];
+                let w_dims = [o, c, k, k, k];
+                let x = random(x_dims.iter().product());
+                let w = random(w_dims.iter().product());
+                let Some(avx2) = forward_in(Lanes::Avx2, &x, x_dims, &w, w_dims, p) else {
+                    continue;
+                };
+                let avx512 = forward_in(Lanes::Avx512, &x, x_dims, &w, w_dims, p).expect("AVX-512 takes AVX2's shapes");
+                assert_eq!(avx2.len(), avx512.len());
+                let differ = avx2.iter().zip(&avx512).filter(|(a, v)| a.to_bits() != v.to_bits()).count();
+                assert_eq!(differ, 0, "line of {ow} cells, {c} -> {o} channels, kernel {k}: {differ} values differ");
+                compared.insert(Lanes::Avx512.cells(16, ow));
+            }
+        }
+        assert_eq!(compared.len(), CELLS_512.len(), "every block size compared: {compared:?}");
+    }
 
     #[test]
     fn the_tested_shapes_take_the_kernels_and_unsuited_ones_do_not() {
