@@ -1,5 +1,6 @@
-//! Direct stride-1 3D convolutions on AVX2 + FMA: the kernels read a zero-padded, channels-last
-//! copy of the input grid itself, with no im2col block and no packing.
+//! Direct stride-1 3D convolutions on AVX2 + FMA, and on AVX-512 where the CPU has it: the
+//! kernels read a zero-padded, channels-last copy of the input grid itself, with no im2col block
+//! and no packing.
 //!
 //! Why: in the cpu-small SGD step the matrix products were half the thread time and most of the
 //! other half was copying: im2col blocks (27 times the input for a 3^3 kernel) and gemm's own
@@ -19,6 +20,12 @@
 //! the forward convolution of the output gradient with the flipped kernel (so the layer's input
 //! channels must be a multiple of 8), and for its weight gradient where the input channels,
 //! padded to a multiple of 8, waste at most a quarter of the work.
+//!
+//! Where the CPU has AVX-512F, the forward kernel for 16 output channels and the weight
+//! gradient's kernels with 16 channels in a vector take 16-lane registers instead (`Lanes`):
+//! twice the lanes per instruction and twice the registers, so longer blocks. They sum every
+//! value in the AVX2 kernels' order, so the two give the same bits (tested), and a checkpoint
+//! trained on either machine is the same.
 //!
 //! Every sum runs in an order fixed by the shapes alone (the weight gradient's partial sums in
 //! fixed groups of planes, added in group order), so results are reproducible to the bit
@@ -469,11 +476,45 @@ pub(crate) fn weight_grad(
     w_dims: [usize; 5],
     padding: usize,
 ) -> Option<Vec<f32>> {
+    weight_grad_in(Lanes::widest(), x, x_dims, grad, w_dims, padding)
+}
+
+/// Output channels per AVX-512 register block of the input-channel weight gradient (16 input
+/// channels in one register): the entry that pads o least, the most sums among equals.
+const WEIGHT_GRAD_OUTPUTS_512: [usize; 6] = [16, 12, 10, 9, 8, 6];
+
+/// The entry of [`WEIGHT_GRAD_OUTPUTS_512`] for o output channels.
+fn weight_grad_outputs_512(o: usize) -> usize {
+    WEIGHT_GRAD_OUTPUTS_512
+        .into_iter()
+        .min_by_key(|n| (o.div_ceil(*n) * n, usize::MAX - n))
+        .expect("WEIGHT_GRAD_OUTPUTS_512 is not empty")
+}
+
+/// [`weight_grad`] in the given lanes, which the CPU must run. The plan (the order of the sums)
+/// is AVX2's either way; AVX-512 only takes its own register blocks, so the bits are the same.
+fn weight_grad_in(
+    lanes: Lanes,
+    x: &[f32],
+    x_dims: [usize; 5],
+    grad: &[f32],
+    w_dims: [usize; 5],
+    padding: usize,
+) -> Option<Vec<f32>> {
     let (order, s, (cv, no, op)) = weight_grad_plan(x_dims, w_dims, padding)?;
+    assert!(lanes.available(), "this CPU does not run the {lanes:?} kernel");
     if order == WeightGradOrder::Lines {
         let ob = block_of(s.o).expect("Lines is planned only for blocked shapes");
-        return Some(weight_grad_by_lines(x, grad, &s, ob));
+        return Some(weight_grad_by_lines(lanes, x, grad, &s, ob));
     }
+    // AVX-512 keeps 16 input channels in one register (where they come in sixteens), with its
+    // own block of output channels, the output gradient padded to it.
+    let (wide, no, op) = if lanes == Lanes::Avx512 && s.cp % 16 == 0 {
+        let no = weight_grad_outputs_512(s.o);
+        (true, no, s.o.div_ceil(no) * no)
+    } else {
+        (false, no, op)
+    };
     let xp = channels_last_padded(x, &s);
     let [od, oh, ow] = s.out;
     let cells = oh * ow;
@@ -492,16 +533,22 @@ pub(crate) fn weight_grad(
         // SAFETY: `available` checked AVX2 and FMA; the reads stay inside xp's plane bi, z..
         // z + kd and gp; the writes inside acc, one tap's op x cp sums.
         unsafe {
-            match (cv, no) {
-                (2, 6) => kernels::weight_grad_tap::<2, 6>(&xp, &s, bi, z, t, gp, op, acc),
-                (2, 4) => kernels::weight_grad_tap::<2, 4>(&xp, &s, bi, z, t, gp, op, acc),
-                (1, 12) => kernels::weight_grad_tap::<1, 12>(&xp, &s, bi, z, t, gp, op, acc),
-                (1, 8) => kernels::weight_grad_tap::<1, 8>(&xp, &s, bi, z, t, gp, op, acc),
-                _ => unreachable!("WEIGHT_GRAD_BLOCKS lists these four"),
+            match (wide, cv, no) {
+                (true, _, 16) => kernels::weight_grad_tap_512::<16>(&xp, &s, bi, z, t, gp, op, acc),
+                (true, _, 12) => kernels::weight_grad_tap_512::<12>(&xp, &s, bi, z, t, gp, op, acc),
+                (true, _, 10) => kernels::weight_grad_tap_512::<10>(&xp, &s, bi, z, t, gp, op, acc),
+                (true, _, 9) => kernels::weight_grad_tap_512::<9>(&xp, &s, bi, z, t, gp, op, acc),
+                (true, _, 8) => kernels::weight_grad_tap_512::<8>(&xp, &s, bi, z, t, gp, op, acc),
+                (true, _, 6) => kernels::weight_grad_tap_512::<6>(&xp, &s, bi, z, t, gp, op, acc),
+                (false, 2, 6) => kernels::weight_grad_tap::<2, 6>(&xp, &s, bi, z, t, gp, op, acc),
+                (false, 2, 4) => kernels::weight_grad_tap::<2, 4>(&xp, &s, bi, z, t, gp, op, acc),
+                (false, 1, 12) => kernels::weight_grad_tap::<1, 12>(&xp, &s, bi, z, t, gp, op, acc),
+                (false, 1, 8) => kernels::weight_grad_tap::<1, 8>(&xp, &s, bi, z, t, gp, op, acc),
+                _ => unreachable!("WEIGHT_GRAD_BLOCKS lists these four, WEIGHT_GRAD_OUTPUTS_512 those six"),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = (bi, z, t, gp, acc);
+        let _ = (bi, z, t, gp, acc, wide);
     };
     // The counted multiply-adds include the padded channels'.
     let sum = if order == WeightGradOrder::Taps {
@@ -538,12 +585,14 @@ pub(crate) fn weight_grad(
 /// input channels x ob output channels, the line's cells summed in registers, then added to a
 /// partial gradient of the plane group. For the U-Nets' layers on large grids, where it measured
 /// faster than the per-plane sums (twice as fast with 7 or 128 input channels).
-fn weight_grad_by_lines(x: &[f32], grad: &[f32], s: &Shape, ob: usize) -> Vec<f32> {
+fn weight_grad_by_lines(lanes: Lanes, x: &[f32], grad: &[f32], s: &Shape, ob: usize) -> Vec<f32> {
     let xp = channels_last_padded(x, s);
     let [od, oh, ow] = s.out;
     let cells = oh * ow;
     let gl = channels_last_grad(grad, s, s.o);
-    let cb = if ob == 16 { 4 } else { 8 };
+    // AVX-512 holds 16 output channels in one register, so 8 input channels' sums fit.
+    let wide = lanes == Lanes::Avx512 && ob == 16;
+    let cb = if ob == 16 && !wide { 4 } else { 8 };
     let size = s.taps() * s.cp * s.o;
     // Each plane group's partial gradient is [taps][cp / cb][o / ob][cb][ob]; the padded
     // channels' multiply-adds are counted.
@@ -554,14 +603,15 @@ fn weight_grad_by_lines(x: &[f32], grad: &[f32], s: &Shape, ob: usize) -> Vec<f3
         // SAFETY: `available` checked AVX2 and FMA; the reads stay inside xp's plane bi, z..
         // z + kd and gp; the writes inside acc.
         unsafe {
-            match ob {
-                16 => kernels::weight_grad_lines::<2, 4>(&xp, s, bi, z, gp, acc),
-                8 => kernels::weight_grad_lines::<1, 8>(&xp, s, bi, z, gp, acc),
+            match (wide, ob) {
+                (true, _) => kernels::weight_grad_lines_512::<8>(&xp, s, bi, z, gp, acc),
+                (false, 16) => kernels::weight_grad_lines::<2, 4>(&xp, s, bi, z, gp, acc),
+                (false, 8) => kernels::weight_grad_lines::<1, 8>(&xp, s, bi, z, gp, acc),
                 _ => unreachable!("block_of gives 16 or 8"),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = (bi, z, gp, acc);
+        let _ = (bi, z, gp, acc, wide);
     });
     let taps = s.taps();
     let mut dw = vec![0f32; s.o * s.c * taps];
@@ -827,6 +877,103 @@ mod kernels {
             }
         }
     }
+
+    /// [`weight_grad_lines`] for 16 output channels in AVX-512: one 16-lane register of output
+    /// gradients per cell, CB input channels' sums. The sums run in `weight_grad_lines`' order.
+    ///
+    /// # Safety
+    /// AVX-512F; otherwise as [`weight_grad_lines`] with ob = 16 and cp a multiple of CB.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn weight_grad_lines_512<const CB: usize>(
+        xp: &[f32],
+        s: &Shape,
+        bi: usize,
+        z: usize,
+        g: &[f32],
+        acc: &mut [f32],
+    ) {
+        let [_, oh, ow] = s.out;
+        let [kd, kh, kw] = s.k;
+        let [plane, line] = s.strides();
+        let (cp, o) = (s.cp, s.o);
+        let base = xp.as_ptr().add((bi * s.dp() + z) * plane);
+        let acc = acc.as_mut_ptr();
+        for y in 0..oh {
+            let gline = g.as_ptr().add(y * ow * o);
+            for a in 0..kd {
+                for bb in 0..kh {
+                    let row = base.add(a * plane + (y + bb) * line);
+                    for e in 0..kw {
+                        let t = (a * kh + bb) * kw + e;
+                        for c0 in (0..cp).step_by(CB) {
+                            for blk in 0..o / 16 {
+                                let at = acc.add(((t * (cp / CB) + c0 / CB) * (o / 16) + blk) * CB * 16);
+                                let mut sums = [_mm512_setzero_ps(); CB];
+                                for xx in 0..ow {
+                                    let gv = _mm512_loadu_ps(gline.add(xx * o + blk * 16));
+                                    let cell = row.add((xx + e) * cp + c0);
+                                    for (ci, sum) in sums.iter_mut().enumerate() {
+                                        *sum = _mm512_fmadd_ps(_mm512_set1_ps(*cell.add(ci)), gv, *sum);
+                                    }
+                                }
+                                for (ci, sum) in sums.iter().enumerate() {
+                                    let p = at.add(ci * 16);
+                                    _mm512_storeu_ps(p, _mm512_add_ps(_mm512_loadu_ps(p), *sum));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`weight_grad_tap`] with 16 input channels in one AVX-512 register and NO output
+    /// channels' sums. The sums run in `weight_grad_tap`'s order.
+    ///
+    /// # Safety
+    /// AVX-512F; otherwise as [`weight_grad_tap`] with cp a multiple of 16.
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn weight_grad_tap_512<const NO: usize>(
+        xp: &[f32],
+        s: &Shape,
+        bi: usize,
+        z: usize,
+        t: usize,
+        g: &[f32],
+        op: usize,
+        acc: &mut [f32],
+    ) {
+        let [_, oh, ow] = s.out;
+        let [_, kh, kw] = s.k;
+        let (a, bb, e) = (t / (kh * kw), (t / kw) % kh, t % kw);
+        let [plane, line] = s.strides();
+        let cp = s.cp;
+        let tap = xp.as_ptr().add((bi * s.dp() + z + a) * plane + bb * line + e * cp);
+        let acc = acc.as_mut_ptr();
+        let g = g.as_ptr();
+        for o0 in (0..op).step_by(NO) {
+            for c0 in (0..cp).step_by(16) {
+                let mut sums = [_mm512_setzero_ps(); NO];
+                for y in 0..oh {
+                    let row = tap.add(y * line + c0);
+                    let gy = g.add(y * ow * op + o0);
+                    for xx in 0..ow {
+                        let xv = _mm512_loadu_ps(row.add(xx * cp));
+                        let gc = gy.add(xx * op);
+                        for (j, sum) in sums.iter_mut().enumerate() {
+                            *sum = _mm512_fmadd_ps(_mm512_set1_ps(*gc.add(j)), xv, *sum);
+                        }
+                    }
+                }
+                for (j, sum) in sums.iter().enumerate() {
+                    let p = acc.add((o0 + j) * cp + c0);
+                    _mm512_storeu_ps(p, _mm512_add_ps(_mm512_loadu_ps(p), *sum));
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -918,6 +1065,51 @@ pub(crate) mod tests {
             }
         }
         assert_eq!(compared.len(), CELLS_512.len(), "every block size compared: {compared:?}");
+    }
+
+    /// The AVX-512 weight gradients against the AVX2 ones, bit for bit: every shape the tests
+    /// give the weight-gradient kernels, in each of the three orders, and output channel counts
+    /// that take each of WEIGHT_GRAD_OUTPUTS_512's blocks.
+    #[test]
+    fn the_avx512_weight_gradients_give_the_avx2_ones_bits() {
+        if !Lanes::Avx512.available() {
+            eprintln!("this CPU lacks AVX-512F: only the AVX2 kernels run here");
+            return;
+        }
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut random = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+                })
+                .collect()
+        };
+        // (block, output channels): 36 pads none with 12, 9 or 6 and takes the most sums; 40 and
+        // 30 would take 10.
+        let blocks = [(16, 16), (12, 36), (10, 20), (9, 27), (8, 8), (6, 6)];
+        let extra = blocks.map(|(_, o)| ([1, 16, 5, 4, 6], o, 3, 0));
+        let mut orders = std::collections::BTreeSet::new();
+        for (x_dims, o, k, p) in DIRECT_SHAPES.into_iter().chain(WEIGHT_GRAD_SHAPES).chain(extra) {
+            let w_dims = [o, x_dims[1], k, k, k];
+            let Some((order, s, _)) = weight_grad_plan(x_dims, w_dims, p) else {
+                continue;
+            };
+            orders.insert(format!("{order:?}"));
+            let x = random(x_dims.iter().product());
+            let g = random(x_dims[0] * o * s.out.iter().product::<usize>());
+            let avx2 = weight_grad_in(Lanes::Avx2, &x, x_dims, &g, w_dims, p).unwrap();
+            let avx512 = weight_grad_in(Lanes::Avx512, &x, x_dims, &g, w_dims, p).unwrap();
+            let differ = avx2.iter().zip(&avx512).filter(|(a, v)| a.to_bits() != v.to_bits()).count();
+            assert_eq!(differ, 0, "{x_dims:?} o {o} k {k} p {p} ({order:?}): {differ} values differ");
+        }
+        assert_eq!(orders.len(), 3, "every order compared: {orders:?}");
+        for (no, o) in blocks.into_iter().chain([(10, 40), (10, 30), (12, 72)]) {
+            assert_eq!(weight_grad_outputs_512(o), no, "{o} output channels");
+            assert!(weight_grad_plan([1, 16, 5, 4, 6], [o, 16, 3, 3, 3], 0).is_some(), "{o} output channels planned");
+        }
     }
 
     #[test]
