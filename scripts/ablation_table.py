@@ -5,8 +5,9 @@
 
 Usage: ablation_table.py LABEL=RUN_DIR [LABEL=RUN_DIR ...]
 
-Every RUN_DIR holds `transporter/summary.json` and `curves/TASK/curves.csv`. Tasks are those of
-the last run given; a run without a task shows "-".
+Every RUN_DIR holds `curves/TASK/curves.csv` and a summary over its tasks: `transporter/summary.json`,
+or else `seven_tasks/summary.json` (as in results/keyframe_share). Tasks are those of the last run
+given; a run without a task shows "-".
 """
 import csv
 import json
@@ -15,7 +16,10 @@ from pathlib import Path
 
 
 def successes(run: Path) -> dict:
-    summary = json.loads((run / "transporter" / "summary.json").read_text())
+    path = run / "transporter" / "summary.json"
+    if not path.is_file():
+        path = run / "seven_tasks" / "summary.json"
+    summary = json.loads(path.read_text())
     return {t["task"]: t for t in summary["tasks"]}
 
 
