@@ -69,6 +69,9 @@ fn round_trip_keeps_images_and_actions_exactly() {
     for key in ["split", "variation", "success", "config", "git_commit"] {
         assert!(back.metadata.contains_key(key), "metadata lacks {key}");
     }
+    // The adapter that drew the images, as the renderer names it (a software one here, or a GPU).
+    assert_eq!(back.metadata.get("renderer"), Some(&ep.renderer));
+    assert!(!ep.renderer.is_empty(), "the renderer's adapter is named");
     // One sample per keyframe, each from the frame the previous keyframe ended on.
     let samples = back.samples();
     assert_eq!(samples.len(), ep.actions.len());

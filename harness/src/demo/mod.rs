@@ -9,7 +9,8 @@
 //! - `/robot/state` (JSON): joint positions and velocities, gripper open fraction, tool pose,
 //!   and the ignore-collisions flag of the keyframe being executed;
 //! - `/keyframe/action` (JSON): each scripted keyframe as commanded and how it ended.
-//! Episode metadata (`episode`): task, seed, split, variation, success, config, git commit.
+//! Episode metadata (`episode`): task, seed, split, variation, success, config, git commit, the
+//! renderer's adapter.
 
 pub mod batch;
 pub mod keyframes;

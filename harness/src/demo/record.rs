@@ -65,6 +65,10 @@ pub struct RecordedEpisode {
     pub frames: Vec<FrameRecord>,
     pub actions: Vec<ActionRecord>,
     pub config: DemoConfig,
+    /// The adapter that drew the images (`Renderer::adapter_name`): different rasterisers
+    /// (lavapipe, llvmpipe through GL, a GPU) give slightly different pixels, so a demo names
+    /// its own.
+    pub renderer: String,
 }
 
 fn frame_record(
@@ -208,6 +212,7 @@ pub fn record_episode(
     renderer: &mut Renderer,
 ) -> Result<RecordedEpisode, DemoError> {
     let name = task.name().to_string();
+    let adapter = renderer.adapter_name();
     let mut env = Env::new(
         task,
         EnvConfig { render: false, image_size: config.image_size, stop_at_success: false, ..Default::default() },
@@ -251,6 +256,7 @@ pub fn record_episode(
         frames: recorder.frames,
         actions: recorder.actions,
         config: config.clone(),
+        renderer: adapter,
     })
 }
 
@@ -416,6 +422,7 @@ fn write_to<W: Write + Seek>(ep: &RecordedEpisode, git_commit: &str, w: W) -> Re
     meta.insert("success".to_string(), ep.success.to_string());
     meta.insert("config".to_string(), serde_json::to_string(&ep.config).expect("serializable"));
     meta.insert("git_commit".to_string(), git_commit.to_string());
+    meta.insert("renderer".to_string(), ep.renderer.clone());
     meta.insert("frames".to_string(), ep.frames.len().to_string());
     meta.insert("keyframes".to_string(), ep.actions.len().to_string());
     out.write_metadata(&mcap::records::Metadata { name: "episode".into(), metadata: meta })?;
