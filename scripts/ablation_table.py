@@ -6,8 +6,9 @@
 Usage: ablation_table.py LABEL=RUN_DIR [LABEL=RUN_DIR ...]
 
 Every RUN_DIR holds `curves/TASK/curves.csv` and a summary over its tasks: `transporter/summary.json`,
-or else `seven_tasks/summary.json` (as in results/keyframe_share). Tasks are those of the last run
-given; a run without a task shows "-".
+or else `seven_tasks/summary.json` (as in results/keyframe_share). Tasks are those of the runs
+given after the first (each task once, in order), or the first's alone; a run without a task
+shows "-".
 """
 import csv
 import json
@@ -50,7 +51,7 @@ def main(args):
         sys.exit(__doc__)
     runs = [(label, Path(d)) for label, d in (a.split("=", 1) for a in args)]
     tables = {label: successes(d) for label, d in runs}
-    tasks = list(tables[runs[-1][0]])
+    tasks = [t for t in dict.fromkeys(t for label, _ in runs[1:] for t in tables[label])] or list(tables[runs[0][0]])
 
     print("| task | " + " | ".join(f"{label}: successes / episodes" for label, _ in runs) + " |")
     print("|---|" + "---:|" * len(runs))
