@@ -979,6 +979,7 @@ mod kernels {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use rand::SeedableRng;
 
     /// Shapes fast_conv's gradient test gives burn's conv3d and these kernels alike (input,
     /// output channels, kernel side, padding): blocks of 12 cells x 8 channels and of 6, 5 and 4
@@ -1026,6 +1027,18 @@ pub(crate) mod tests {
         ([1, 8, 4, 16, 24], 8, 3, 1),
     ];
 
+    /// n values uniform in [-1, 1).
+    fn uniform(rng: &mut rand_chacha::ChaCha8Rng, n: usize) -> Vec<f32> {
+        use rand::Rng;
+        (0..n).map(|_| rng.random_range(-1.0f32..1.0)).collect()
+    }
+
+    /// How many values of `a` and `b` differ in their bits (the lengths must agree).
+    fn differing_bits(a: &[f32], b: &[f32]) -> usize {
+        assert_eq!(a.len(), b.len());
+        a.iter().zip(b).filter(|(x, y)| x.to_bits() != y.to_bits()).count()
+    }
+
     /// The AVX-512 kernel against the AVX2 one, bit for bit, on lines of every length from 1 to
     /// 30 cells (each of CELLS_512's blocks, lines ending mid-block and in whole blocks), with
     /// 16 and 40 output channels (a last block half zero weights), 3^3 "same" and 1^3 kernels,
@@ -1036,17 +1049,8 @@ pub(crate) mod tests {
             eprintln!("this CPU lacks AVX-512F: only the AVX2 kernel runs here");
             return;
         }
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut random = |n: usize| -> Vec<f32> {
-            (0..n)
-                .map(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    (state >> 40) as f32 / (1u64 << 23) as f32 - 1.0
-                })
-                .collect()
-        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut random = |n: usize| uniform(&mut rng, n);
         let mut compared = std::collections::BTreeSet::new();
         for ow in 1..=30 {
             for (b, c, o, k, p) in [(1, 16, 16, 3, 1), (2, 5, 40, 3, 1), (1, 16, 32, 1, 0)] {
@@ -1059,7 +1063,7 @@ pub(crate) mod tests {
                 };
                 let avx512 = forward_in(Lanes::Avx512, &x, x_dims, &w, w_dims, p).expect("AVX-512 takes AVX2's shapes");
                 assert_eq!(avx2.len(), avx512.len());
-                let differ = avx2.iter().zip(&avx512).filter(|(a, v)| a.to_bits() != v.to_bits()).count();
+                let differ = differing_bits(&avx2, &avx512);
                 assert_eq!(differ, 0, "line of {ow} cells, {c} -> {o} channels, kernel {k}: {differ} values differ");
                 compared.insert(Lanes::Avx512.cells(16, ow));
             }
@@ -1076,17 +1080,8 @@ pub(crate) mod tests {
             eprintln!("this CPU lacks AVX-512F: only the AVX2 kernels run here");
             return;
         }
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut random = |n: usize| -> Vec<f32> {
-            (0..n)
-                .map(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    (state >> 40) as f32 / (1u64 << 23) as f32 - 1.0
-                })
-                .collect()
-        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let mut random = |n: usize| uniform(&mut rng, n);
         // (block, output channels): 36 pads none with 12, 9 or 6 and takes the most sums; 40 and
         // 30 would take 10.
         let blocks = [(16, 16), (12, 36), (10, 20), (9, 27), (8, 8), (6, 6)];
@@ -1102,7 +1097,7 @@ pub(crate) mod tests {
             let g = random(x_dims[0] * o * s.out.iter().product::<usize>());
             let avx2 = weight_grad_in(Lanes::Avx2, &x, x_dims, &g, w_dims, p).unwrap();
             let avx512 = weight_grad_in(Lanes::Avx512, &x, x_dims, &g, w_dims, p).unwrap();
-            let differ = avx2.iter().zip(&avx512).filter(|(a, v)| a.to_bits() != v.to_bits()).count();
+            let differ = differing_bits(&avx2, &avx512);
             assert_eq!(differ, 0, "{x_dims:?} o {o} k {k} p {p} ({order:?}): {differ} values differ");
         }
         assert_eq!(orders.len(), 3, "every order compared: {orders:?}");
