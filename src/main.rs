@@ -1191,6 +1191,7 @@ fn eval(
             max_keyframes: options.max_keyframes,
             git_commit: git_commit(),
             config,
+            renderers: Vec::new(),
         };
         let n = ts.len() as u64 * options.episodes.div_ceil(options.shard.map_or(1, |s| s.count));
         let bar = indicatif::ProgressBar::new(n);

@@ -27,6 +27,7 @@ fn info(policy: &str, tasks: &[Arc<dyn Task>], episodes: u64) -> RunInfo {
         max_keyframes: 25,
         git_commit: "test".into(),
         config: serde_json::json!({}),
+        renderers: Vec::new(),
     }
 }
 
@@ -487,4 +488,73 @@ fn a_damaged_record_line_is_an_error_naming_file_and_line() {
         // Nothing was lost: the file is as it was.
         assert_eq!(std::fs::read_to_string(&path).unwrap(), damaged, "{what}");
     }
+}
+
+/// The scripted oracle, asking for the camera images it then ignores: a policy that looks.
+#[derive(Default)]
+struct LookingOracle(ScriptedPolicy);
+
+impl Policy for LookingOracle {
+    fn name(&self) -> String {
+        "looking oracle".into()
+    }
+    fn reset(&mut self, episode: &TaskInstance) {
+        self.0.reset(episode);
+    }
+    fn act(&mut self, observation: &harness::observation::Observation) -> Result<harness::execute::Keyframe, String> {
+        assert!(!observation.images.is_empty(), "a policy that needs images got none");
+        self.0.act(observation)
+    }
+}
+
+fn looking(_: &dyn Task) -> Result<Box<dyn Policy>, String> {
+    Ok(Box::new(LookingOracle::default()))
+}
+
+#[test]
+fn run_files_name_the_adapter_that_drew_the_images_and_merges_and_resumes_keep_every_one() {
+    let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
+    let adapter =
+        harness::render::Renderer::new(32, 32, 4).expect("a wgpu adapter (mesa-vulkan-drivers)").adapter_name();
+    assert!(!adapter.is_empty());
+    let read = |dir: &std::path::Path| -> RunInfo {
+        serde_json::from_slice(&std::fs::read(dir.join("run.json")).unwrap()).unwrap()
+    };
+    // A policy without images names no adapter; one with images names this machine's, once
+    // whatever the number of workers and episodes.
+    let blind = scratch("blind");
+    run(&scripted, &tasks, 1, None, false, &blind);
+    assert!(read(&blind).renderers.is_empty(), "{:?}", read(&blind).renderers);
+    let seeing = scratch("seeing");
+    let options = BatchOptions { episodes: 3, jobs: 2, ..Default::default() };
+    let s = run_batch(&tasks, &looking, &options, info("looking oracle", &tasks, 3), &seeing, &mut |_| {}).unwrap();
+    assert_eq!(s.tasks[0].successes, 3);
+    assert_eq!(read(&seeing).renderers, vec![adapter.clone()]);
+    assert_eq!(s.run.renderers, vec![adapter.clone()]);
+    let md = std::fs::read_to_string(seeing.join("summary.md")).unwrap();
+    assert!(md.contains(&format!("Images drawn by {adapter}.")), "{md}");
+    // Two of the three episodes (shard 0 of 2) were drawn elsewhere: resuming here keeps that
+    // adapter and adds this one; merging two shards drawn by different adapters lists both.
+    let elsewhere = "another rasteriser (Vulkan, Cpu)";
+    let resumed = scratch("resumed");
+    let first_two = BatchOptions { episodes: 3, shard: Some(Shard { index: 0, count: 2 }), ..Default::default() };
+    run_batch(&tasks, &looking, &first_two, info("looking oracle", &tasks, 3), &resumed, &mut |_| {}).unwrap();
+    let mut old = read(&resumed);
+    old.renderers = vec![elsewhere.to_string()];
+    std::fs::write(resumed.join("run.json"), serde_json::to_string(&old).unwrap()).unwrap();
+    let rest = BatchOptions { episodes: 3, resume: true, ..Default::default() };
+    let s = run_batch(&tasks, &looking, &rest, info("looking oracle", &tasks, 3), &resumed, &mut |_| {}).unwrap();
+    assert_eq!(s.tasks[0].episodes, 3);
+    assert_eq!(read(&resumed).renderers, vec![elsewhere.to_string(), adapter.clone()]);
+    let (a, b) = (scratch("drawn0"), scratch("drawn1"));
+    for (k, dir) in [&a, &b].into_iter().enumerate() {
+        let shard =
+            BatchOptions { episodes: 2, shard: Some(Shard { index: k as u64, count: 2 }), ..Default::default() };
+        run_batch(&tasks, &looking, &shard, info("looking oracle", &tasks, 2), dir, &mut |_| {}).unwrap();
+    }
+    let mut other = read(&b);
+    other.renderers = vec![elsewhere.to_string()];
+    std::fs::write(b.join("run.json"), serde_json::to_string(&other).unwrap()).unwrap();
+    let merged = merge(&[&a, &b], &scratch("drawn"), false).unwrap();
+    assert_eq!(merged.run.renderers, vec![adapter, elsewhere.to_string()]);
 }

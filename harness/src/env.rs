@@ -315,6 +315,12 @@ impl Env {
         Ok(self.renderer.as_mut().expect("just created"))
     }
 
+    /// The adapter of the renderer this environment has drawn with (`Renderer::adapter_name`),
+    /// or `None` when it has drawn nothing yet.
+    pub fn renderer_name(&self) -> Option<String> {
+        self.renderer.as_ref().map(Renderer::adapter_name)
+    }
+
     /// Builds the episode of `variation` for `seed`: the same arguments give the same episode.
     pub fn reset(&mut self, seed: u64, variation: usize) -> Result<(Observation, Info), EnvError> {
         self.episode = None;

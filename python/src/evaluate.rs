@@ -248,6 +248,7 @@ pub fn evaluate(
         max_keyframes,
         git_commit: env!("KT_GIT_COMMIT").to_string(),
         config,
+        renderers: Vec::new(),
     };
     let total = task_list.len() as u64 * episodes.div_ceil(shard.map_or(1, |s| s.count));
     let bar = if progress { indicatif::ProgressBar::new(total) } else { indicatif::ProgressBar::hidden() };

@@ -57,6 +57,22 @@ pub struct RunInfo {
     pub max_keyframes: usize,
     pub git_commit: String,
     pub config: serde_json::Value,
+    /// The adapters that drew the policy's images (`Renderer::adapter_name`), in the order first
+    /// used: empty when the policy took none. Rasterisers differ in their pixels, so a table
+    /// says what its observations came from; a run resumed or merged across machines lists each.
+    #[serde(default)]
+    pub renderers: Vec<String>,
+}
+
+impl RunInfo {
+    /// Adds `name` to [`RunInfo::renderers`] unless it is there; whether it was new.
+    pub fn add_renderer(&mut self, name: &str) -> bool {
+        if self.renderers.iter().any(|r| r == name) {
+            return false;
+        }
+        self.renderers.push(name.to_string());
+        true
+    }
 }
 
 fn default_variation() -> String {
@@ -153,6 +169,9 @@ impl Summary {
             "# Evaluation: {}\n\n{} test episodes per task (split {}, base seed {}, variation {}), at most {} keyframes each; commit {}.\n\n",
             r.policy, r.episodes, r.split, r.base_seed, r.variation, r.max_keyframes, r.git_commit
         );
+        if !r.renderers.is_empty() {
+            s += &format!("Images drawn by {}.\n\n", r.renderers.join("; "));
+        }
         if !self.missing_episodes.is_empty() {
             s += &format!(
                 "**Partial**: {} of the run's {} episodes are missing (merged with --allow-partial; first: {}).\n\n",
@@ -346,6 +365,9 @@ pub fn merge(dirs: &[&Path], out: &Path, allow_partial: bool) -> Result<Summary,
                     if !r.tasks.contains(t) {
                         r.tasks.push(t.clone());
                     }
+                }
+                for name in &info.renderers {
+                    r.add_renderer(name);
                 }
             }
             None => run = Some(info.clone()),

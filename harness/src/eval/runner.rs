@@ -231,6 +231,7 @@ pub fn run_batch_until(
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let episodes_path = out.join("episodes.jsonl");
     let run_path = out.join("run.json");
+    let mut info = info;
     let existing = read_records(&episodes_path)?;
     if run_path.exists() {
         let old: RunInfo = crate::files::read_result_text(&run_path)
@@ -256,6 +257,12 @@ pub fn run_batch_until(
                 "{}: --resume of a different run (policy, tasks, seeds or variations differ)",
                 out.display()
             ));
+        }
+        if options.resume {
+            // The episodes kept were drawn by these.
+            for name in &old.renderers {
+                info.add_renderer(name);
+            }
         }
     }
     // The records kept must belong to this run (task, index, seed).
@@ -293,7 +300,8 @@ pub fn run_batch_until(
     };
     let workers = options.jobs.max(1).min(jobs.len().max(1));
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let (send, receive) = std::sync::mpsc::channel::<(usize, Result<EpisodeRecord, String>)>();
+    // Each record comes with the adapter its worker's renderer runs on (`None`: no images).
+    let (send, receive) = std::sync::mpsc::channel::<(usize, Result<(EpisodeRecord, Option<String>), String>)>();
     let mut write_error = None;
     std::thread::scope(|scope| {
         for _ in 0..workers {
@@ -331,7 +339,7 @@ pub fn run_batch_until(
                         run_episode(env, job.index, job.seed, job.variation, p.as_mut())
                     }));
                     let record = result.unwrap_or_else(|panic| crash_record(task.as_ref(), job, panic));
-                    if send.send((k, Ok(record))).is_err() {
+                    if send.send((k, Ok((record, env.renderer_name())))).is_err() {
                         break;
                     }
                 }
@@ -351,7 +359,7 @@ pub fn run_batch_until(
                     next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
                 }
             }
-            while let Some(r) = pending.remove(&written) {
+            while let Some((r, renderer)) = pending.remove(&written) {
                 written += 1;
                 if write_error.is_some() {
                     continue;
@@ -366,6 +374,15 @@ pub fn run_batch_until(
                     ));
                     next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
                     continue;
+                }
+                // run.json names an adapter before the first record it drew is on disk.
+                if renderer.is_some_and(|name| info.add_renderer(&name)) {
+                    let text = serde_json::to_string_pretty(&info).expect("serializable");
+                    if let Err(e) = write_atomic(&run_path, text.as_bytes()) {
+                        write_error = Some(format!("{}: {e}", run_path.display()));
+                        next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
+                        continue;
+                    }
                 }
                 if let Err(e) = append_record(&episodes_path, &r) {
                     write_error = Some(format!("{}: {e}", episodes_path.display()));
