@@ -299,7 +299,29 @@ fn main() -> ExitCode {
     }
 }
 
+/// Whether `command` draws camera images (so the adapter it draws with matters).
+fn renders(command: &Command) -> bool {
+    match command {
+        Command::Render { .. } | Command::Demos { .. } => true,
+        Command::Bench { what: BenchWhat::Render { .. } | BenchWhat::Env { .. } } => true,
+        Command::Eval { policy, .. } => policy.starts_with("transporter"),
+        _ => false,
+    }
+}
+
 fn run(cli: Cli) -> Result<ExitCode> {
+    // A machine without a Vulkan driver draws through GL without being asked to, and its images
+    // differ from lavapipe's: a demo set or a table made so should not pass unnoticed.
+    if renders(&cli.command) {
+        if let Some(adapter) = harness::render::unrequested_gl_adapter() {
+            eprintln!(
+                "warning: drawing through {adapter}: no Vulkan driver was found, and GL's images differ from \
+                 Vulkan's (lavapipe's) in their pixels. Install Mesa's Vulkan driver (./setup.sh, or \
+                 `apt-get install mesa-vulkan-drivers libvulkan1`), or set WGPU_BACKEND=gl to choose GL and \
+                 silence this."
+            );
+        }
+    }
     match cli.command {
         Command::Robot { urdf, fk, link, package_path } => robot(urdf, fk, link, package_path),
         Command::PickDemo { seed } => pick_demo(seed),

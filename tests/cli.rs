@@ -447,3 +447,35 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
         "{err}"
     );
 }
+
+/// `kt bench render --frames 1` with `env` set: exit code and standard error.
+fn bench_render_with(env: &[(&str, &str)]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_kt"))
+        .args(["bench", "render", "--frames", "1", "--size", "32"])
+        .envs(env.iter().copied())
+        .output()
+        .expect("kt runs");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn drawing_through_gl_unasked_is_warned_of_and_asking_for_it_is_not() {
+    const WARNING: &str = "warning: drawing through";
+    // No Vulkan driver to be found: wgpu falls back to GL (libegl1 and libgl1-mesa-dri, which
+    // setup.sh installs with the Vulkan driver).
+    let no_vulkan = [("VK_ICD_FILENAMES", "/nonexistent/icd.json"), ("VK_DRIVER_FILES", "/nonexistent/icd.json")];
+    let (code, err) = bench_render_with(&[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains(WARNING), "warned on this machine's Vulkan driver: {err}");
+    let (code, err) = bench_render_with(&no_vulkan);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains(WARNING) && err.contains("(Gl, ") && err.contains("WGPU_BACKEND=gl"), "{err}");
+    let mut asked = no_vulkan.to_vec();
+    asked.push(("WGPU_BACKEND", "gl"));
+    let (code, err) = bench_render_with(&asked);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains(WARNING), "warned though GL was asked for: {err}");
+    // A command that draws nothing does not look for an adapter.
+    let out = Command::new(env!("CARGO_BIN_EXE_kt")).arg("tasks").envs(no_vulkan).output().expect("kt runs");
+    assert!(out.status.success() && !String::from_utf8_lossy(&out.stderr).contains(WARNING));
+}

@@ -199,6 +199,42 @@ fn shared_vertices(triangles: &[Vertex]) -> (Vec<Vertex>, Vec<u32>) {
     (unique, index)
 }
 
+/// The adapter a renderer takes: a GPU when there is one, else a software adapter, on the
+/// backends `WGPU_BACKEND` allows (all of them when it is unset).
+fn request_adapter() -> Result<wgpu::Adapter, RenderError> {
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::HighPerformance,
+        force_fallback_adapter: false,
+        compatible_surface: None,
+        apply_limit_buckets: false,
+    }))
+    .map_err(|e| {
+        RenderError(format!(
+            "no graphics adapter ({e}). Without a GPU, install Mesa's software Vulkan driver: \
+             `apt-get install mesa-vulkan-drivers libvulkan1` (or set WGPU_BACKEND=gl with libegl1 libgl1-mesa-dri)"
+        ))
+    })
+}
+
+/// An adapter's name, backend and kind, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
+fn describe(info: &wgpu::AdapterInfo) -> String {
+    format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
+}
+
+/// The adapter's name as [`Renderer::adapter_name`] gives it, when a renderer would now draw
+/// through wgpu's GL backend without `WGPU_BACKEND` asking for it: what happens on a machine
+/// without a Vulkan driver (Mesa's lavapipe not installed), whose images then differ from
+/// lavapipe's in their pixels. `None` on Vulkan (or another native backend), when GL was asked
+/// for, or when there is no adapter at all (the renderer's own error says so).
+pub fn unrequested_gl_adapter() -> Option<String> {
+    if std::env::var_os("WGPU_BACKEND").is_some() {
+        return None;
+    }
+    let info = request_adapter().ok()?.get_info();
+    (info.backend == wgpu::Backend::Gl).then(|| describe(&info))
+}
+
 impl Renderer {
     /// A renderer for up to `slots` cameras of `width` x `height`. Uses a GPU when there is
     /// one, else a software adapter (Mesa's lavapipe or llvmpipe). Depth comes back through
@@ -218,19 +254,7 @@ impl Renderer {
         if width == 0 || height == 0 || slots == 0 {
             return Err(RenderError(format!("invalid image size {width}x{height} for {slots} cameras")));
         }
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            force_fallback_adapter: false,
-            compatible_surface: None,
-            apply_limit_buckets: false,
-        }))
-        .map_err(|e| {
-            RenderError(format!(
-                "no graphics adapter ({e}). Without a GPU, install Mesa's software Vulkan driver: \
-                 `apt-get install mesa-vulkan-drivers libvulkan1` (or set WGPU_BACKEND=gl with libegl1 libgl1-mesa-dri)"
-            ))
-        })?;
+        let adapter = request_adapter()?;
         let info = adapter.get_info();
         let copies_depth =
             adapter.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::DEPTH_TEXTURE_AND_BUFFER_COPIES);
@@ -411,7 +435,7 @@ impl Renderer {
 
     /// The adapter in use, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
     pub fn adapter_name(&self) -> String {
-        format!("{} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
+        describe(&self.info)
     }
 
     /// How depth comes back: through the depth buffer or a second target.
