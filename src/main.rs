@@ -315,10 +315,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
     if renders(&cli.command) {
         if let Some(adapter) = harness::render::unrequested_gl_adapter() {
             eprintln!(
-                "warning: drawing through {adapter}: no Vulkan driver was found, and GL's images differ from \
-                 Vulkan's (lavapipe's) in their pixels. Install Mesa's Vulkan driver (./setup.sh, or \
-                 `apt-get install mesa-vulkan-drivers libvulkan1`), or set WGPU_BACKEND=gl to choose GL and \
-                 silence this."
+                "warning: drawing through {adapter}: wgpu chose its GL backend, whose images differ from \
+                 Vulkan's (lavapipe's) in their pixels. Without a Vulkan driver, install Mesa's \
+                 (./setup.sh, or `apt-get install mesa-vulkan-drivers libvulkan1`); set WGPU_BACKEND=vulkan \
+                 to insist on Vulkan, or WGPU_BACKEND=gl to choose GL and silence this."
             );
         }
     }

@@ -452,6 +452,9 @@ fn per_task_checkpoints_give_one_table_through_the_manifest() {
 fn bench_render_with(env: &[(&str, &str)]) -> (i32, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_kt"))
         .args(["bench", "render", "--frames", "1", "--size", "32"])
+        // The caller's own choices of backend and driver would decide the cases below.
+        .env_remove("WGPU_BACKEND")
+        .env_remove("VK_ADD_DRIVER_FILES")
         .envs(env.iter().copied())
         .output()
         .expect("kt runs");
@@ -475,7 +478,12 @@ fn drawing_through_gl_unasked_is_warned_of_and_asking_for_it_is_not() {
     let (code, err) = bench_render_with(&asked);
     assert_eq!(code, 0, "{err}");
     assert!(!err.contains(WARNING), "warned though GL was asked for: {err}");
-    // A command that draws nothing does not look for an adapter.
-    let out = Command::new(env!("CARGO_BIN_EXE_kt")).arg("tasks").envs(no_vulkan).output().expect("kt runs");
+    // A command that draws nothing does not warn.
+    let out = Command::new(env!("CARGO_BIN_EXE_kt"))
+        .arg("tasks")
+        .env_remove("WGPU_BACKEND")
+        .envs(no_vulkan)
+        .output()
+        .expect("kt runs");
     assert!(out.status.success() && !String::from_utf8_lossy(&out.stderr).contains(WARNING));
 }

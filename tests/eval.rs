@@ -3,8 +3,10 @@
 mod common;
 use common::Scratch;
 
+use harness::eval::results::UNRECORDED_RENDERER;
 use harness::eval::{
-    merge, run_batch, BatchOptions, PolicyFactory, RandomPolicy, RunInfo, ScriptedPolicy, Shard, Summary,
+    merge, run_batch, run_batch_until, BatchOptions, PolicyFactory, RandomPolicy, RunInfo, ScriptedPolicy, Shard,
+    Summary,
 };
 use harness::policy::Policy;
 use harness::task::{Task, TaskInstance};
@@ -516,41 +518,67 @@ fn run_files_name_the_adapter_that_drew_the_images_and_merges_and_resumes_keep_e
     let tasks: Vec<Arc<dyn Task>> = vec![tasks::by_name("push_buttons").unwrap()];
     let adapter =
         harness::render::Renderer::new(32, 32, 4).expect("a wgpu adapter (mesa-vulkan-drivers)").adapter_name();
-    assert!(!adapter.is_empty());
     let read = |dir: &std::path::Path| -> RunInfo {
         serde_json::from_slice(&std::fs::read(dir.join("run.json")).unwrap()).unwrap()
     };
+    let looking_run = |episodes: u64| info("looking oracle", &tasks, episodes);
+    let options = |episodes: u64| BatchOptions { episodes, image_size: 32, ..Default::default() };
     // A policy without images names no adapter; one with images names this machine's, once
     // whatever the number of workers and episodes.
     let blind = scratch("blind");
     run(&scripted, &tasks, 1, None, false, &blind);
     assert!(read(&blind).renderers.is_empty(), "{:?}", read(&blind).renderers);
     let seeing = scratch("seeing");
-    let options = BatchOptions { episodes: 3, jobs: 2, ..Default::default() };
-    let s = run_batch(&tasks, &looking, &options, info("looking oracle", &tasks, 3), &seeing, &mut |_| {}).unwrap();
+    let s = run_batch(&tasks, &looking, &BatchOptions { jobs: 2, ..options(3) }, looking_run(3), &seeing, &mut |_| {})
+        .unwrap();
     assert_eq!(s.tasks[0].successes, 3);
     assert_eq!(read(&seeing).renderers, vec![adapter.clone()]);
     assert_eq!(s.run.renderers, vec![adapter.clone()]);
     let md = std::fs::read_to_string(seeing.join("summary.md")).unwrap();
-    assert!(md.contains(&format!("Images drawn by {adapter}.")), "{md}");
+    assert!(md.contains(&format!("Images drawn by: {adapter}.")), "{md}");
+    // Interrupted at its first episode, a run has kept no record and names no adapter yet; the
+    // resumed run names it.
+    let stopped = scratch("stopped");
+    let e = run_batch_until(&tasks, &looking, &options(2), looking_run(2), &stopped, &mut |_| false).unwrap_err();
+    assert!(e.contains("stopped after 0 of 2"), "{e}");
+    assert!(read(&stopped).renderers.is_empty(), "{:?}", read(&stopped).renderers);
+    let resume = BatchOptions { resume: true, ..options(2) };
+    run_batch(&tasks, &looking, &resume, looking_run(2), &stopped, &mut |_| {}).unwrap();
+    assert_eq!(read(&stopped).renderers, vec![adapter.clone()]);
     // Two of the three episodes (shard 0 of 2) were drawn elsewhere: resuming here keeps that
-    // adapter and adds this one; merging two shards drawn by different adapters lists both.
+    // adapter and adds this one. A run.json from before the key counts as unrecorded.
     let elsewhere = "another rasteriser (Vulkan, Cpu)";
-    let resumed = scratch("resumed");
-    let first_two = BatchOptions { episodes: 3, shard: Some(Shard { index: 0, count: 2 }), ..Default::default() };
-    run_batch(&tasks, &looking, &first_two, info("looking oracle", &tasks, 3), &resumed, &mut |_| {}).unwrap();
-    let mut old = read(&resumed);
-    old.renderers = vec![elsewhere.to_string()];
-    std::fs::write(resumed.join("run.json"), serde_json::to_string(&old).unwrap()).unwrap();
-    let rest = BatchOptions { episodes: 3, resume: true, ..Default::default() };
-    let s = run_batch(&tasks, &looking, &rest, info("looking oracle", &tasks, 3), &resumed, &mut |_| {}).unwrap();
-    assert_eq!(s.tasks[0].episodes, 3);
-    assert_eq!(read(&resumed).renderers, vec![elsewhere.to_string(), adapter.clone()]);
+    for (old, expected) in [
+        (Some(elsewhere), vec![elsewhere.to_string(), adapter.clone()]),
+        (None, vec![UNRECORDED_RENDERER.to_string(), adapter.clone()]),
+    ] {
+        let resumed = scratch("resumed");
+        let first = BatchOptions { shard: Some(Shard { index: 0, count: 2 }), ..options(3) };
+        run_batch(&tasks, &looking, &first, looking_run(3), &resumed, &mut |_| {}).unwrap();
+        let mut json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(resumed.join("run.json")).unwrap()).unwrap();
+        match old {
+            Some(name) => json["renderers"] = serde_json::json!([name]),
+            None => drop(json.as_object_mut().unwrap().remove("renderers")),
+        }
+        std::fs::write(resumed.join("run.json"), json.to_string()).unwrap();
+        let s = run_batch(
+            &tasks,
+            &looking,
+            &BatchOptions { resume: true, ..options(3) },
+            looking_run(3),
+            &resumed,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert_eq!(s.tasks[0].episodes, 3);
+        assert_eq!(read(&resumed).renderers, expected);
+    }
+    // Merging two shards drawn by different adapters lists both, in folder order.
     let (a, b) = (scratch("drawn0"), scratch("drawn1"));
     for (k, dir) in [&a, &b].into_iter().enumerate() {
-        let shard =
-            BatchOptions { episodes: 2, shard: Some(Shard { index: k as u64, count: 2 }), ..Default::default() };
-        run_batch(&tasks, &looking, &shard, info("looking oracle", &tasks, 2), dir, &mut |_| {}).unwrap();
+        let shard = BatchOptions { shard: Some(Shard { index: k as u64, count: 2 }), ..options(2) };
+        run_batch(&tasks, &looking, &shard, looking_run(2), dir, &mut |_| {}).unwrap();
     }
     let mut other = read(&b);
     other.renderers = vec![elsewhere.to_string()];

@@ -37,6 +37,8 @@ def test_a_python_random_policy_writes_the_cli_summary(cli_random, tmp_path):
         assert (out / name).is_file()
     run = json.loads((out / "run.json").read_text())
     assert run["base_seed"] == 3 and run["git_commit"] == kt.git_commit()
+    # Nothing was drawn, so no adapter is named.
+    assert run["renderers"] == []
 
 
 def test_evaluate_resumes_an_interrupted_run(tmp_path):
@@ -78,6 +80,8 @@ def test_a_python_object_policy_sees_observations_and_goals(tmp_path):
     assert len(policy.seen) == 4 and "front" in policy.seen[0] and "wrist" in policy.seen[0]
     run = json.loads((tmp_path / "hover" / "run.json").read_text())
     assert run["policy"] == "python:Hover" and run["config"] == {"height": 1.1}
+    # The adapter that drew the images it saw, as demo files name it.
+    assert len(run["renderers"]) == 1 and run["renderers"][0].endswith(")") and "(" in run["renderers"][0]
     records = [json.loads(l) for l in (tmp_path / "hover" / "episodes.jsonl").read_text().splitlines()]
     assert [r["failure"] for r in records] == ["step_limit", "step_limit"]
 

@@ -60,8 +60,17 @@ pub struct RunInfo {
     /// The adapters that drew the policy's images (`Renderer::adapter_name`), in the order first
     /// used: empty when the policy took none. Rasterisers differ in their pixels, so a table
     /// says what its observations came from; a run resumed or merged across machines lists each.
-    #[serde(default)]
+    /// A `run.json` written before this key existed reads as [`UNRECORDED_RENDERER`].
+    #[serde(default = "unrecorded_renderers")]
     pub renderers: Vec<String>,
+}
+
+/// What [`RunInfo::renderers`] holds for a run whose `run.json` predates the key: whether it
+/// drew images, and with what, is unknown.
+pub const UNRECORDED_RENDERER: &str = "unrecorded (run.json written before it named adapters)";
+
+fn unrecorded_renderers() -> Vec<String> {
+    vec![UNRECORDED_RENDERER.to_string()]
 }
 
 impl RunInfo {
@@ -170,7 +179,7 @@ impl Summary {
             r.policy, r.episodes, r.split, r.base_seed, r.variation, r.max_keyframes, r.git_commit
         );
         if !r.renderers.is_empty() {
-            s += &format!("Images drawn by {}.\n\n", r.renderers.join("; "));
+            s += &format!("Images drawn by: {}.\n\n", r.renderers.join("; "));
         }
         if !self.missing_episodes.is_empty() {
             s += &format!(

@@ -258,7 +258,7 @@ pub fn run_batch_until(
                 out.display()
             ));
         }
-        if options.resume {
+        if options.resume && !existing.is_empty() {
             // The episodes kept were drawn by these.
             for name in &old.renderers {
                 info.add_renderer(name);

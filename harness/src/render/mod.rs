@@ -223,10 +223,12 @@ fn describe(info: &wgpu::AdapterInfo) -> String {
 }
 
 /// The adapter's name as [`Renderer::adapter_name`] gives it, when a renderer would now draw
-/// through wgpu's GL backend without `WGPU_BACKEND` asking for it: what happens on a machine
-/// without a Vulkan driver (Mesa's lavapipe not installed), whose images then differ from
-/// lavapipe's in their pixels. `None` on Vulkan (or another native backend), when GL was asked
-/// for, or when there is no adapter at all (the renderer's own error says so).
+/// through wgpu's GL backend although `WGPU_BACKEND` chose no backends: what happens on a
+/// machine without a Vulkan driver (Mesa's lavapipe not installed), and on one whose GPU has a
+/// GL driver but no Vulkan one (wgpu ranks that above lavapipe). Its images differ from
+/// lavapipe's in their pixels. `None` on Vulkan (or another native backend), whenever
+/// `WGPU_BACKEND` is set, and when there is no adapter at all (the renderer's own error says
+/// so). Costs one adapter enumeration (tens of milliseconds on Mesa).
 pub fn unrequested_gl_adapter() -> Option<String> {
     if std::env::var_os("WGPU_BACKEND").is_some() {
         return None;
