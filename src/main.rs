@@ -314,12 +314,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
     // differ from lavapipe's: a demo set or a table made so should not pass unnoticed.
     if renders(&cli.command) {
         if let Some(adapter) = harness::render::unrequested_gl_adapter() {
-            eprintln!(
-                "warning: drawing through {adapter}: wgpu chose its GL backend, whose images differ from \
-                 Vulkan's (lavapipe's) in their pixels. Without a Vulkan driver, install Mesa's \
-                 (./setup.sh, or `apt-get install mesa-vulkan-drivers libvulkan1`); set WGPU_BACKEND=vulkan \
-                 to insist on Vulkan, or WGPU_BACKEND=gl to choose GL and silence this."
-            );
+            eprintln!("warning: {}", harness::render::unrequested_gl_warning(&adapter));
         }
     }
     match cli.command {

@@ -40,6 +40,7 @@ pub fn demos(
             crate::env::MAX_IMAGE_SIZE
         )));
     }
+    crate::adapter::warn_if_unrequested_gl(py)?;
     let batch = DemoBatch {
         episodes,
         base_seed: seed,

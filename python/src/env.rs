@@ -107,6 +107,7 @@ impl PyEnv {
     #[new]
     #[pyo3(signature = (task, image_size = 128, render_cameras = true, max_steps = None, ignore_collisions_skips_table = false))]
     fn new(
+        py: Python<'_>,
         task: &str,
         image_size: u32,
         render_cameras: bool,
@@ -119,6 +120,9 @@ impl PyEnv {
         }
         if max_steps == Some(0) {
             return Err(PyValueError::new_err("max_steps must be at least 1"));
+        }
+        if render_cameras {
+            crate::adapter::warn_if_unrequested_gl(py)?;
         }
         let config = EnvConfig {
             render: render_cameras,

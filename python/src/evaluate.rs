@@ -204,6 +204,9 @@ pub fn evaluate(
             if jobs.is_some_and(|j| j != 1) {
                 return Err(value_error("a Python policy runs on one worker: leave jobs unset or give 1".into()));
             }
+            if render_cameras {
+                crate::adapter::warn_if_unrequested_gl(py)?;
+            }
             let object = policy.clone().unbind();
             let interrupted = interrupted.clone();
             let name = format!("python:{}", python_policy_name(policy));

@@ -2,6 +2,7 @@
 //! `python/kt/`) wraps it in Gymnasium environments; everything that simulates, renders or
 //! writes files runs here, in Rust, with the interpreter released.
 
+mod adapter;
 mod convert;
 mod demos;
 mod env;

@@ -237,6 +237,17 @@ pub fn unrequested_gl_adapter() -> Option<String> {
     (info.backend == wgpu::Backend::Gl).then(|| describe(&info))
 }
 
+/// What to tell a user whose images [`unrequested_gl_adapter`] found drawn through GL, for
+/// `adapter`: why it matters and the two ways out. One text for `kt` and the Python package.
+pub fn unrequested_gl_warning(adapter: &str) -> String {
+    format!(
+        "drawing through {adapter}: wgpu chose its GL backend, whose images differ from Vulkan's \
+         (lavapipe's) in their pixels. Without a Vulkan driver, install Mesa's (./setup.sh, or \
+         `apt-get install mesa-vulkan-drivers libvulkan1`); set WGPU_BACKEND=vulkan to insist on \
+         Vulkan, or WGPU_BACKEND=gl to choose GL and silence this."
+    )
+}
+
 impl Renderer {
     /// A renderer for up to `slots` cameras of `width` x `height`. Uses a GPU when there is
     /// one, else a software adapter (Mesa's lavapipe or llvmpipe). Depth comes back through
