@@ -10,40 +10,59 @@ pub struct Vertex {
     pub normal: [f32; 3],
 }
 
-/// How far (m) any point of a facet may lie inside the round surface it stands for: it bounds
-/// the rendered depth's error from tessellation (for radii whose segment count is not clamped
-/// at [`MAX_SEGMENTS`]: spheres up to about 0.47 m, cylinders up to about 0.93 m). The camera tests allow 1 mm per pixel; at
-/// 0.75 mm the agreement fell to 99.4% on one view, at 0.5 mm it stays at 99.8% or more.
+/// How far (m) any point of a facet may lie from the round surface it stands for, inside or
+/// outside: it bounds the rendered depth's error from tessellation (for radii whose segment
+/// count is not clamped at [`MAX_SEGMENTS`]: spheres up to about 0.93 m, cylinders up to about
+/// 1.87 m). The camera tests allow 1 mm per pixel; with facets only inside the surface, at
+/// 0.75 mm the agreement fell to 99.4% on one view, at 0.5 mm it stayed at 99.8% or more.
 pub const SURFACE_TOLERANCE: f64 = 0.0005;
 /// Bounds on the segments around a circle: small radii still look round, large ones stay cheap.
 const MIN_SEGMENTS: usize = 12;
 const MAX_SEGMENTS: usize = 96;
 
+/// How much wider than a facet's angle, around the centre, the chord through its deepest
+/// point is: 2 for a cylinder's side facet (the chord between two boundaries), sqrt(2) for a
+/// sphere's (the diagonal of a facet as high as it is wide). See [`sphere_segments`].
+const CYLINDER_SPAN: f64 = 2.0;
+const SPHERE_SPAN: f64 = std::f64::consts::SQRT_2;
+
 /// Segments around a cylinder of `radius`: the fewest whose flat side facets stay within
 /// [`SURFACE_TOLERANCE`] of it. Triangles are what a software rasteriser spends its time on: a
-/// fixed 48 segments gave each of the robot's 3.75 to 7.5 cm cylinders 192, where 20 to 28
-/// segments (80 to 112 triangles) stay within the bound.
+/// fixed 48 segments gave each of the robot's 3.75 to 7.5 cm cylinders 192, where 16 to 20
+/// segments (64 to 80 triangles) stay within the bound.
 pub fn cylinder_segments(radius: f64) -> usize {
-    // A chord spanning angle a lies r (1 - cos(a / 2)) inside the circle at its middle.
-    round_segments(radius, 2.0)
+    round_segments(radius, CYLINDER_SPAN)
 }
 
 /// Segments around (and twice the rings from pole to pole of) a sphere of `radius`. A facet
 /// spans as many degrees of latitude as of longitude, so at the equator it is a square of side
-/// a whose corners are a / sqrt(2) from its middle: its middle lies r (1 - cos(a / sqrt(2)))
-/// inside the sphere, deeper than a cylinder facet of the same a.
+/// a whose corners are a / sqrt(2) from its middle: its middle lies deeper than a cylinder
+/// facet of the same a.
 pub fn sphere_segments(radius: f64) -> usize {
-    round_segments(radius, std::f64::consts::SQRT_2)
+    round_segments(radius, SPHERE_SPAN)
 }
 
-/// The fewest segments for which r (1 - cos(a / k)) stays within the tolerance, rounded up to
-/// a multiple of 4 (so the outline is symmetric about both axes and a sphere has a whole
-/// number of rings per hemisphere).
-fn round_segments(radius: f64, k: f64) -> usize {
+/// The radius the vertices of `segments` facets around a circle of `radius` lie on: a little
+/// outside it, so that the facets' deepest points lie as far inside it as the vertices lie
+/// outside. A chord of half-angle h through circumradius R reaches R cos h from the centre, so
+/// R = 2 r / (1 + cos h) gives R - r = r - R cos h = r (1 - cos h) / (1 + cos h): for the same
+/// error, the facets may be sqrt(2) times as wide as chords on the circle itself, and a
+/// sphere needs half the triangles.
+fn vertex_radius(radius: f64, segments: usize, span: f64) -> f32 {
+    let half = std::f64::consts::TAU / segments as f64 / span;
+    (2.0 * radius / (1.0 + half.cos())) as f32
+}
+
+/// The fewest segments whose facets, with [`vertex_radius`], stay within the tolerance:
+/// (1 - cos h) / (1 + cos h) <= t for h the chord's half-angle and t the tolerance over the
+/// radius. Rounded up to a multiple of 4 (so the outline is symmetric about both axes and a
+/// sphere has a whole number of rings per hemisphere).
+fn round_segments(radius: f64, span: f64) -> usize {
     if !(radius > SURFACE_TOLERANCE) {
         return MIN_SEGMENTS;
     }
-    let widest = k * (1.0 - SURFACE_TOLERANCE / radius).acos();
+    let t = SURFACE_TOLERANCE / radius;
+    let widest = span * ((1.0 - t) / (1.0 + t)).acos();
     let n = (std::f64::consts::TAU / widest).ceil() as usize;
     (n.div_ceil(4) * 4).clamp(MIN_SEGMENTS, MAX_SEGMENTS)
 }
@@ -158,7 +177,8 @@ pub fn tessellate(g: &Geometry) -> Vec<Vertex> {
             }
         }
         Geometry::Cylinder { radius, half_length } => {
-            let (r, h, n) = (*radius as f32, *half_length as f32, cylinder_segments(*radius));
+            let n = cylinder_segments(*radius);
+            let (r, h) = (vertex_radius(*radius, n, CYLINDER_SPAN), *half_length as f32);
             cylinder_side(&mut out, r, h, n);
             for j in 0..n {
                 let ((c0, s0), (c1, s1)) = (around(j, n), around(j + 1, n));
@@ -169,14 +189,15 @@ pub fn tessellate(g: &Geometry) -> Vec<Vertex> {
         }
         Geometry::Capsule { radius, half_length } => {
             // The side shares the ends' segments, so their rims meet.
-            let (r, h, n) = (*radius as f32, *half_length as f32, sphere_segments(*radius));
+            let n = sphere_segments(*radius);
+            let (r, h) = (vertex_radius(*radius, n, SPHERE_SPAN), *half_length as f32);
             cylinder_side(&mut out, r, h, n);
             sphere_band(&mut out, r, 0, n / 4, n, h);
             sphere_band(&mut out, r, n / 4, n / 2, n, -h);
         }
         Geometry::Sphere { radius } => {
             let n = sphere_segments(*radius);
-            sphere_band(&mut out, *radius as f32, 0, n / 2, n, 0.0)
+            sphere_band(&mut out, vertex_radius(*radius, n, SPHERE_SPAN), 0, n / 2, n, 0.0)
         }
         Geometry::Mesh { vertices, triangles } => {
             for t in triangles {
@@ -248,9 +269,9 @@ mod tests {
     }
 
     #[test]
-    fn every_facet_point_lies_on_or_within_the_tolerance_inside_the_surface() {
+    fn every_facet_point_lies_within_the_tolerance_of_the_surface_on_either_side() {
         for g in primitives() {
-            let mut deepest: f64 = 0.0;
+            let (mut deepest, mut farthest_out): (f64, f64) = (0.0, 0.0);
             for [a, b, c] in triangles(&g) {
                 // A grid of points over the triangle, corners, edge middles and centre included.
                 for i in 0..=6 {
@@ -258,20 +279,40 @@ mod tests {
                         let (u, v) = (i as f64 / 6.0, j as f64 / 6.0);
                         let p = [0, 1, 2].map(|k| a[k] + u * (b[k] - a[k]) + v * (c[k] - a[k]));
                         let d = depth_inside(&g, p);
-                        assert!(d > -1e-6, "{g:?}: {p:?} lies {:.2e} m outside", -d);
                         deepest = deepest.max(d);
+                        farthest_out = farthest_out.max(-d);
                     }
                 }
             }
-            // The upper bound binds only where the segment count is not clamped at its maximum.
             let r = match g {
                 Geometry::Sphere { radius } | Geometry::Cylinder { radius, .. } | Geometry::Capsule { radius, .. } => {
                     radius
                 }
-                _ => 0.0,
+                Geometry::Box { .. } => {
+                    assert!(deepest < 1e-6 && farthest_out < 1e-6, "{g:?}: a box's faces are its surface");
+                    continue;
+                }
+                Geometry::Mesh { .. } => unreachable!("primitives only"),
             };
-            if r < 1.0 {
-                assert!(deepest <= SURFACE_TOLERANCE + 1e-6, "{g:?}: a facet point {:.2} mm inside", deepest * 1e3);
+            // The bound binds only where the segment count is not clamped at its maximum (the
+            // 2 m radius); there the error is still split evenly between the two sides.
+            let bound = if r < 1.0 {
+                SURFACE_TOLERANCE
+            } else {
+                r * (std::f64::consts::TAU / MAX_SEGMENTS as f64).powi(2) / 8.0
+            };
+            let mm = |x: f64| x * 1e3;
+            assert!(deepest <= bound + 1e-6, "{g:?}: a facet point {:.3} mm inside", mm(deepest));
+            assert!(farthest_out <= bound + 1e-6, "{g:?}: a facet point {:.3} mm outside", mm(farthest_out));
+            // The vertices lie outside and the facets' middles inside: the error spans both sides
+            // (facets only inside would need twice the triangles for a sphere).
+            if r > 0.01 {
+                assert!(
+                    deepest > 0.2 * bound && farthest_out > 0.2 * bound,
+                    "{g:?}: {:.3} mm inside, {:.3} mm outside at most",
+                    mm(deepest),
+                    mm(farthest_out)
+                );
             }
         }
     }
@@ -308,7 +349,9 @@ mod tests {
             assert!(sphere_segments(i as f64 * 0.001) >= n, "a sphere needs at least a cylinder's segments");
             last = n;
         }
-        // A UR5 link's 6 cm: far fewer than the 48 segments it had.
-        assert_eq!(cylinder_segments(0.06), 28);
+        // A UR5 link's 6 cm: far fewer than the 48 segments it had, and than the 28 of facets
+        // inside the surface only; its 5.4 cm joint spheres 24 (36 before).
+        assert_eq!(cylinder_segments(0.06), 20);
+        assert_eq!(sphere_segments(0.054), 24);
     }
 }
