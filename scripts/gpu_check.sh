@@ -22,8 +22,8 @@ version=$("$kt" --version)
 
 # GPU 0 only: the one burn's default device takes.
 poller=
-gpu="none found (no nvidia-smi)"
-if command -v nvidia-smi >/dev/null 2>&1; then
+gpu="none found (no nvidia-smi, or it sees no GPU 0)"
+if command -v nvidia-smi >/dev/null 2>&1 && nvidia-smi --id=0 -L >/dev/null 2>&1; then
   nvidia-smi --id=0 --query-gpu=name,memory.total,driver_version --format=csv > "$out/gpu.csv"
   gpu=$(tail -n +2 "$out/gpu.csv" | head -1)
   # The memory in use before the bench starts is subtracted: other processes' or the driver's.
@@ -53,7 +53,7 @@ cat "$out/bench.txt"
 # The first sample is the memory in use before the bench; the highest is its high-water mark
 # (sampled: a peak shorter than 100 ms may be missed).
 memory=$(awk -F, 'NR == 1 { base = $1 + 0 } { if ($1 + 0 > peak) peak = $1 + 0 }
-  END { if (NR == 0) print "not measured (no nvidia-smi)";
+  END { if (NR < 2) print "not measured (no samples from nvidia-smi while the bench ran)";
         else printf "%d MiB at the highest, %d MiB above the %d MiB in use before the bench (%d samples)", peak, peak - base, base, NR }' \
   "$out/memory_used_mib.txt")
 row() { grep -m1 "^$1" "$out/bench.txt" | sed 's/  */ /g' || echo "$1: not in the bench's output"; }

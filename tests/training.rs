@@ -6,6 +6,7 @@ mod common;
 use common::Scratch;
 use harness::demo::{record_demos, DemoAugmentation, DemoBatch, DemoConfig, Split};
 use harness::eval::Variations;
+use harness::voxel::SCENE_MIN;
 use policy::data::load_demo_samples;
 use policy::{KeyframeTransporterConfig, TrainingConfig, Transporter};
 
@@ -39,32 +40,41 @@ fn training_on_recorded_open_drawer_demos_without_augmentation_reaches_full_accu
     let labels: std::collections::HashSet<_> = data.samples.iter().map(|s| format!("{:?}", s.label.levels)).collect();
     assert!(labels.len() >= 10, "the keyframes should not share labels: {labels:?}");
 
-    let mut last = None;
-    for _ in 0..400 {
+    // Each label is its demo keyframe's: the finest cell holds the reached tool position, and
+    // the gripper is open only in front of the handle (one keyframe of three).
+    let cell = t.config.model.cell(t.config.model.levels - 1);
+    for (i, s) in data.samples.iter().enumerate() {
+        let finest = s.label.levels.last().expect("a level").cell;
+        let p = s.action.translation;
+        for (k, x) in [p.x, p.y, p.z].into_iter().enumerate() {
+            let low = SCENE_MIN[k] as f64 + finest[k] as f64 * cell;
+            assert!((low - 1e-9..=low + cell + 1e-9).contains(&x), "sample {i}: {x} on axis {k}, its cell from {low}");
+        }
+    }
+    assert_eq!(data.samples.iter().filter(|s| s.label.open).count(), 5);
+
+    // Trained until free coarse-to-fine inference (not the teacher-forced scores of the step,
+    // which are the model's before that step's update) finds every label and both flags.
+    let all_found = |t: &Transporter| {
+        data.samples.iter().all(|s| {
+            let (choices, open, collide) = t.predict(&s.scene, &s.crop, s.proprio);
+            choices == s.label.levels && (open, collide) == (s.label.open, s.label.ignore_collisions)
+        })
+    };
+    let mut steps = 0;
+    while steps < 400 {
         let stats = t.train_step(&data.samples);
-        let done = stats.level_accuracy.iter().all(|&a| a == 1.0)
-            && stats.open_accuracy == 1.0
-            && stats.collide_accuracy == 1.0;
-        last = Some(stats);
-        if done {
+        steps += 1;
+        let scored = stats.level_accuracy.iter().all(|&a| a == 1.0)
+            && (stats.open_accuracy, stats.collide_accuracy) == (1.0, 1.0);
+        if scored && all_found(&t) {
             break;
         }
     }
-    let stats = last.expect("at least one step");
-    assert!(
-        stats.level_accuracy.iter().all(|&a| a == 1.0) && (stats.open_accuracy, stats.collide_accuracy) == (1.0, 1.0),
-        "after {} steps: {stats:?}",
-        stats.step
-    );
-    eprintln!("{} samples learned in {} steps", data.samples.len(), stats.step);
-    // Free coarse-to-fine inference, not the teacher-forced scores, finds every label.
+    eprintln!("{} samples learned in {steps} steps", data.samples.len());
     for (i, s) in data.samples.iter().enumerate() {
         let (choices, open, collide) = t.predict(&s.scene, &s.crop, s.proprio);
-        assert_eq!(choices, s.label.levels, "sample {i} (keyframe {})", s.keyframe);
-        assert_eq!(
-            (open, collide),
-            (s.label.open, s.label.ignore_collisions),
-            "sample {i}'s gripper and collision flags"
-        );
+        assert_eq!(choices, s.label.levels, "sample {i} after {steps} steps");
+        assert_eq!((open, collide), (s.label.open, s.label.ignore_collisions), "sample {i}'s flags");
     }
 }

@@ -241,7 +241,9 @@ mod tests {
 
     #[test]
     fn every_fine_rotation_is_a_candidate_of_its_nearest_coarse_rotation() {
-        for r in [0u8, 1] {
+        // Every consecutive pair of the presets' grids: cpu-medium's 72 -> 576 -> 4,608 and the
+        // paper's 576 -> 4,608 -> 36,864.
+        for r in [0u8, 1, 2] {
             // Aligned as the model aligns them (the finer grid's alignment for both).
             let g = So3Grid::top_down_alignment(r + 1);
             let coarse = So3Grid::new(r).rotated(g);

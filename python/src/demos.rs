@@ -34,13 +34,13 @@ pub fn demos(
     let split = Split::parse(split)
         .ok_or_else(|| PyValueError::new_err(format!("split must be train or test, not \"{split}\"")))?;
     let variations = Variations::parse(variation).map_err(PyValueError::new_err)?;
-    if image_size > crate::env::MAX_IMAGE_SIZE {
+    if image_size == 0 || image_size > crate::env::MAX_IMAGE_SIZE {
         return Err(PyValueError::new_err(format!(
             "image_size {image_size}: expected 1 to {}",
             crate::env::MAX_IMAGE_SIZE
         )));
     }
-    crate::adapter::warn_if_unrequested_gl(py)?;
+    crate::adapter::warn_if_unrequested_gl(py, 1)?;
     let batch = DemoBatch {
         episodes,
         base_seed: seed,

@@ -122,7 +122,8 @@ impl PyEnv {
             return Err(PyValueError::new_err("max_steps must be at least 1"));
         }
         if render_cameras {
-            crate::adapter::warn_if_unrequested_gl(py)?;
+            // `KtEnv.__init__` makes this object: the user's line is the one above it.
+            crate::adapter::warn_if_unrequested_gl(py, 2)?;
         }
         let config = EnvConfig {
             render: render_cameras,

@@ -205,7 +205,7 @@ pub fn evaluate(
                 return Err(value_error("a Python policy runs on one worker: leave jobs unset or give 1".into()));
             }
             if render_cameras {
-                crate::adapter::warn_if_unrequested_gl(py)?;
+                crate::adapter::warn_if_unrequested_gl(py, 1)?;
             }
             let object = policy.clone().unbind();
             let interrupted = interrupted.clone();

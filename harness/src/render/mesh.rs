@@ -20,8 +20,8 @@ pub const SURFACE_TOLERANCE: f64 = 0.0005;
 const MIN_SEGMENTS: usize = 12;
 const MAX_SEGMENTS: usize = 96;
 
-/// How much wider than a facet's angle, around the centre, the chord through its deepest
-/// point is: 2 for a cylinder's side facet (the chord between two boundaries), sqrt(2) for a
+/// A facet's angle around the centre over the half-angle of the chord through its deepest
+/// point: 2 for a cylinder's side facet (that chord joins its two boundaries), sqrt(2) for a
 /// sphere's (the diagonal of a facet as high as it is wide). See [`sphere_segments`].
 const CYLINDER_SPAN: f64 = 2.0;
 const SPHERE_SPAN: f64 = std::f64::consts::SQRT_2;
@@ -284,23 +284,25 @@ mod tests {
                     }
                 }
             }
-            let r = match g {
-                Geometry::Sphere { radius } | Geometry::Cylinder { radius, .. } | Geometry::Capsule { radius, .. } => {
-                    radius
+            let (r, n, span) = match g {
+                Geometry::Sphere { radius } | Geometry::Capsule { radius, .. } => {
+                    (radius, sphere_segments(radius), SPHERE_SPAN)
                 }
+                Geometry::Cylinder { radius, .. } => (radius, cylinder_segments(radius), CYLINDER_SPAN),
                 Geometry::Box { .. } => {
                     assert!(deepest < 1e-6 && farthest_out < 1e-6, "{g:?}: a box's faces are its surface");
                     continue;
                 }
                 Geometry::Mesh { .. } => unreachable!("primitives only"),
             };
-            // The bound binds only where the segment count is not clamped at its maximum (the
-            // 2 m radius); there the error is still split evenly between the two sides.
-            let bound = if r < 1.0 {
-                SURFACE_TOLERANCE
-            } else {
-                r * (std::f64::consts::TAU / MAX_SEGMENTS as f64).powi(2) / 8.0
-            };
+            // Either side's error for chords of half-angle h: r tan^2(h / 2), from the vertices'
+            // radius 2 r / (1 + cos h), computed here from the segment count alone. It is within
+            // the tolerance wherever the count is not clamped at its maximum (the 2 m radius).
+            let h = std::f64::consts::TAU / n as f64 / span;
+            let bound = r * (h / 2.0).tan().powi(2);
+            if n < MAX_SEGMENTS {
+                assert!(bound <= SURFACE_TOLERANCE, "{g:?}: {n} segments err {:.3} mm", bound * 1e3);
+            }
             let mm = |x: f64| x * 1e3;
             assert!(deepest <= bound + 1e-6, "{g:?}: a facet point {:.3} mm inside", mm(deepest));
             assert!(farthest_out <= bound + 1e-6, "{g:?}: a facet point {:.3} mm outside", mm(farthest_out));
@@ -350,7 +352,7 @@ mod tests {
             last = n;
         }
         // A UR5 link's 6 cm: far fewer than the 48 segments it had, and than the 28 of facets
-        // inside the surface only; its 5.4 cm joint spheres 24 (36 before).
+        // inside the surface only; its 5.4 cm capsule links 24 (36 before).
         assert_eq!(cylinder_segments(0.06), 20);
         assert_eq!(sphere_segments(0.054), 24);
     }

@@ -22,7 +22,7 @@ struct VsOut {
     @builtin(position) clip: vec4<f32>,
     // Shaded per vertex and interpolated: a software rasteriser's work per fragment grows with
     // the outputs it interpolates and with the fragment shader, so the fragment shader only
-    // writes this colour. Against shading per fragment from an interpolated normal, a frame of
+    // writes this colour (and, on GL, the depth). Against shading per fragment from an interpolated normal, a frame of
     // the built-in scene took about 15 % less time; colours differ by more than 2 levels on at
     // most 1 % of a view's pixels, near the silhouettes of round surfaces.
     @location(0) color: vec3<f32>,
