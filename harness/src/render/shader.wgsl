@@ -1,6 +1,6 @@
-// Diffuse shading, per vertex (Gouraud), into an RGBA8 target. Depth comes back through the depth buffer
-// (fs_colour), or, where the adapter cannot copy that (wgpu's GL backend), as linear
-// camera-frame depth bit-cast into a second, R32Uint target (fs_colour_and_depth).
+// Diffuse shading, per vertex (Gouraud), into an RGBA8 target. Depth comes back through the
+// depth buffer (fs_colour), or, where the adapter cannot copy that (wgpu's GL backend), as
+// linear camera-frame depth bit-cast into a second, R32Uint target (fs_colour_and_depth).
 
 struct Camera {
     view_proj: mat4x4<f32>,
@@ -22,9 +22,10 @@ struct VsOut {
     @builtin(position) clip: vec4<f32>,
     // Shaded per vertex and interpolated: a software rasteriser's work per fragment grows with
     // the outputs it interpolates and with the fragment shader, so the fragment shader only
-    // writes this colour (and, on GL, the depth). Against shading per fragment from an interpolated normal, a frame of
-    // the built-in scene took about 15 % less time; colours differ by more than 2 levels on at
-    // most 1 % of a view's pixels, near the silhouettes of round surfaces.
+    // writes this colour (and, on GL, the depth). Against shading per fragment from an
+    // interpolated normal, a frame of the built-in scene took about 15 % less time; colours
+    // differ by more than 2 levels on at most 1 % of a view's pixels, near the silhouettes of
+    // round surfaces.
     @location(0) color: vec3<f32>,
 };
 
